@@ -1,0 +1,1 @@
+"""Controllers: trajectories, target impedance (Block II), APIDSMC + DO (Block IV), baselines."""

@@ -1,0 +1,1 @@
+"""Block I: the plant — actuator, Coulomb friction, flexible link and environment."""

@@ -1,0 +1,54 @@
+"""Flat-array layout shared by the compiled kernel and the checking path.
+
+The compiled core sees only float64/int64 arrays of SI numbers; this module is
+the single place that says which slot holds what.
+"""
+
+# ---- plant parameter vector p (float64)
+P_KIND = 0  # 0 = lumped flexible link, 1 = integrator test plant (ẋ = u)
+P_J = 1  # motor-side inertia J [kg m²]
+P_V = 2  # motor-side viscous friction v [N m s/rad]
+P_N = 3  # gear ratio n
+P_K = 4  # torque constant K [N m/V]
+P_USAT = 5  # saturation voltage [V]
+P_GC = 6  # Coulomb torque Γ_c, load side [N m]
+P_STICK_LAW = 7  # 0 = Karnopp (|K n u − Γ_l| ≤ Γ_c), 1 = eq. (19) literal (|K n u| ≤ Γ_c)
+P_L = 8  # link length l [m]
+P_M = 9  # tip mass m [kg]
+P_C = 10  # rotational stiffness c [N m/rad]
+P_TAU = 11  # Kelvin–Voigt time constant τ [s] (0 = off)
+P_KE = 12  # environment stiffness k_e [N/m]
+P_VE = 13  # environment damping v_e [N s/m]
+P_THE = 14  # surface angle θe [rad]
+P_LAM = 15  # contact ratio λ
+P_BILATERAL = 16  # 1 = bilateral (glued) contact
+NP = 17
+
+PLANT_LUMPED = 0
+PLANT_INTEGRATOR = 1
+
+# ---- plant state vector x (float64)
+X_THM = 0  # θm, motor (load-side) angle [rad]
+X_DTHM = 1  # θ̇m [rad/s]
+X_THT = 2  # θt, tip angle [rad]
+X_DTHT = 3  # θ̇t [rad/s]
+X_THC = 4  # θc, contact-point angle [rad] (free-shape value in free motion)
+X_S = 5  # surface deflection θs − θe [rad] (relaxes after separation)
+NX = 6
+
+# ---- mode vector (int64)
+MODE_CONTACT = 0  # 0 free, 1 in contact
+MODE_SLIP = 1  # 0 stuck, +1 / −1 slipping forwards / backwards
+NMODE = 2
+
+# ---- event codes (also the index in the event-function vector)
+EV_CONTACT = 0  # contact starts (gap closes)
+EV_SEPARATION = 1  # unilateral contact ends (F_e reaches 0)
+EV_STOP = 2  # slipping motor reaches zero speed
+EV_BREAKAWAY = 3  # stuck motor starts to slip
+NEV = 4
+EVENT_NAMES = ("contact", "separation", "stop", "breakaway")
+
+# ---- measurement vector handed to a controller at each tick (true values)
+Y_THM, Y_DTHM, Y_THT, Y_DTHT, Y_THC, Y_DTHC, Y_FE, Y_GL, Y_CONTACT, Y_SLIP = range(10)
+NY = 10

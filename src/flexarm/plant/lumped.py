@@ -1,0 +1,290 @@
+"""Lumped-mass flexible link with actuator, friction and environment (Block I).
+
+Pure, compiled model functions of (state, mode, input, parameters); the fast
+kernel and the SciPy checking path both call exactly these.
+
+State ``x`` (see :mod:`flexarm.plant.layout`)
+
+=====  ========  ==========  ====================================================
+slot   symbol    unit        meaning
+=====  ========  ==========  ====================================================
+0      θm        rad         motor angle at the gear output (load side)
+1      θ̇m        rad/s       motor rate
+2      θt        rad         tip (payload) angle
+3      θ̇t        rad/s       tip rate
+4      θc        rad         angle of the point λl (state in contact; free shape
+                             θm + λ(3−λ)/2·(θt−θm) in free motion)
+5      θs − θe   rad         surface deflection (follows θc in contact, relaxes
+                             with time constant v_e/k_e after separation)
+=====  ========  ==========  ====================================================
+
+Mode ``mode = (contact, slip)``: contact ∈ {0, 1}; slip ∈ {0 (stuck), +1, −1}.
+Input ``u``: the *applied* (already saturated) servo-amplifier voltage [V].
+Signs: angles grow towards the surface; F_e > 0 presses on it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .layout import (
+    EV_BREAKAWAY, EV_CONTACT, EV_SEPARATION, EV_STOP, MODE_CONTACT, MODE_SLIP, NEV,
+    P_BILATERAL, P_C, P_GC, P_J, P_K, P_KE, P_KIND, P_L, P_LAM, P_M, P_N, P_STICK_LAW,
+    P_TAU, P_THE, P_V, P_VE, PLANT_INTEGRATOR, X_DTHM, X_DTHT, X_S, X_THC, X_THM, X_THT,
+)
+
+
+@njit(cache=True)
+def free_shape_angle(thm, tht, lam):
+    """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
+    return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
+
+
+@njit(cache=True)
+def link_free(thm, dthm, tht, dtht, m, l, c, tau):
+    """Free motion, eq. (14): returns (θ̈t, Γ_l) with m l² θ̈t = Γ_l = c(θm − θt) (+ τ-damping)."""
+    gl = c * ((thm - tht) + tau * (dthm - dtht))
+    return gl / (m * l * l), gl
+
+
+@njit(cache=True)
+def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
+    """Contact at λl, eqs. (9), (11)–(13) solved as M·(θ̈t, θ̇c) = N.
+
+    Returns (θ̈t, θ̇c, F_e, Γ_l): F_e of eq. (4) (on the environment) and
+    Γ_l = m l² θ̈t + λl F_e of eq. (5). Kelvin–Voigt damping replaces every beam
+    deflection δ by δ + τ δ̇.
+    """
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    m11 = m * l * lam * (3.0 - lam)
+    m12 = 2.0 * ve * l3 + k2 * tau
+    m21 = 2.0 * m * l
+    m22 = (3.0 - lam) * ve * l3
+    dc = ke * l3 * (thc - the)
+    n1 = k2 * (thm - thc) + k2 * tau * dthm - 2.0 * dc
+    n2 = k2 * ((thm - tht) + tau * (dthm - dtht)) - (3.0 - lam) * dc
+    det = m11 * m22 - m12 * m21  # = m l² v_e λ³ (λ−1)²(λ−4) < 0 when τ = 0
+    ddtht = (n1 * m22 - m12 * n2) / det
+    dthc = (m11 * n2 - m21 * n1) / det
+    fe = ke * lam * l * (thc - the) + ve * lam * l * dthc  # eq. (4)
+    gl = m * l * l * ddtht + lam * l * fe  # eq. (5)
+    return ddtht, dthc, fe, gl
+
+
+@njit(cache=True)
+def link_outputs(x, contact, p):
+    """(θ̈t, θ̇c, F_e, Γ_l) of the plant's link in its current contact mode."""
+    m = p[P_M]
+    l = p[P_L]
+    c = p[P_C]
+    tau = p[P_TAU]
+    lam = p[P_LAM]
+    if contact:
+        return link_contact(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC],
+                            m, l, c, tau, p[P_KE], p[P_VE], p[P_THE], lam)
+    ddtht, gl = link_free(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], m, l, c, tau)
+    dthc = x[X_DTHM] + 0.5 * lam * (3.0 - lam) * (x[X_DTHT] - x[X_DTHM])
+    return ddtht, dthc, 0.0, gl
+
+
+@njit(cache=True)
+def stick_torque(u, gl, p):
+    """Torque the friction must hold for the motor to stay stuck (load side) [N·m].
+
+    Karnopp: K n u − Γ_l; eq. (19) literal variant: K n u (ignores Γ_l).
+    """
+    drive = p[P_K] * p[P_N] * u
+    if p[P_STICK_LAW] == 1.0:
+        return drive
+    return drive - gl
+
+
+@njit(cache=True)
+def motor_accel(u, dthm, gl, slip, p):
+    """θ̈m from eq. (18): J n² θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ_l (0 while stuck)."""
+    if slip == 0:
+        return 0.0
+    n = p[P_N]
+    return (p[P_K] * n * u - p[P_V] * n * n * dthm - p[P_GC] * slip - gl) / (p[P_J] * n * n)
+
+
+@njit(cache=True)
+def rhs(x, mode, u, p, dx):
+    """ẋ = f(x, mode, u) written into ``dx``."""
+    if p[P_KIND] == PLANT_INTEGRATOR:
+        dx[:] = 0.0
+        dx[X_THM] = u
+        return
+    contact = mode[MODE_CONTACT]
+    slip = mode[MODE_SLIP]
+    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
+    dx[X_THM] = x[X_DTHM] if slip != 0 else 0.0
+    dx[X_DTHM] = motor_accel(u, x[X_DTHM], gl, slip, p)
+    dx[X_THT] = x[X_DTHT]
+    dx[X_DTHT] = ddtht
+    dx[X_THC] = dthc
+    if contact:
+        dx[X_S] = dthc
+    else:
+        dx[X_S] = -x[X_S] * p[P_KE] / p[P_VE]  # massless surface relaxing to θe
+
+
+@njit(cache=True)
+def event_values(x, mode, u, p, g):
+    """Event functions; an event fires when its value goes from > 0 to ≤ 0.
+
+    g[EV_CONTACT]    gap θe + s − θc (free motion)
+    g[EV_SEPARATION] F_e (unilateral contact)
+    g[EV_STOP]       slip·θ̇m (slipping motor)
+    g[EV_BREAKAWAY]  Γ_c − |stick torque| (stuck motor)
+    Inactive events hold +1.
+    """
+    for i in range(NEV):
+        g[i] = 1.0
+    if p[P_KIND] == PLANT_INTEGRATOR:
+        return
+    contact = mode[MODE_CONTACT]
+    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
+    if contact == 0:
+        g[EV_CONTACT] = p[P_THE] + x[X_S] - x[X_THC]
+    elif p[P_BILATERAL] == 0.0:
+        g[EV_SEPARATION] = fe
+    if p[P_GC] > 0.0:
+        if mode[MODE_SLIP] != 0:
+            g[EV_STOP] = mode[MODE_SLIP] * x[X_DTHM]
+        else:
+            g[EV_BREAKAWAY] = p[P_GC] - abs(stick_torque(u, gl, p))
+
+
+@njit(cache=True)
+def _sign(v):
+    return 1 if v >= 0.0 else -1
+
+
+@njit(cache=True)
+def apply_event(ev, x, mode, u, p):
+    """Switch the mode at an event; θc, θm and θt stay continuous."""
+    if ev == EV_CONTACT:
+        mode[MODE_CONTACT] = 1
+        x[X_S] = x[X_THC] - p[P_THE]
+    elif ev == EV_SEPARATION:
+        mode[MODE_CONTACT] = 0
+        x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
+        x[X_S] = x[X_THC] - p[P_THE]  # the surface starts relaxing from the contact point
+    elif ev == EV_STOP:
+        x[X_DTHM] = 0.0
+        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
+        hold = stick_torque(u, gl, p)
+        mode[MODE_SLIP] = 0 if abs(hold) <= p[P_GC] else _sign(hold)
+    elif ev == EV_BREAKAWAY:
+        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
+        mode[MODE_SLIP] = _sign(stick_torque(u, gl, p))
+
+
+@njit(cache=True)
+def update_mode_for_input(x, mode, u, p):
+    """At a sample instant the held input jumps: a stuck motor may break away.
+
+    Returns True when the stick/slip mode changed.
+    """
+    if p[P_KIND] == PLANT_INTEGRATOR or mode[MODE_SLIP] != 0:
+        return False
+    if p[P_GC] == 0.0:
+        mode[MODE_SLIP] = 1  # no friction: the sign is irrelevant, never stuck
+        return True
+    ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
+    hold = stick_torque(u, gl, p)
+    if abs(hold) > p[P_GC]:
+        mode[MODE_SLIP] = _sign(hold)
+        return True
+    return False
+
+
+@njit(cache=True)
+def initial_mode(x, p, mode):
+    """Mode of an initial state: in contact if the free shape already touches the surface."""
+    mode[MODE_CONTACT] = 0
+    mode[MODE_SLIP] = 0
+    if p[P_KIND] == PLANT_INTEGRATOR:
+        mode[MODE_SLIP] = 1
+        return
+    x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
+    if x[X_THC] >= p[P_THE] + x[X_S]:
+        mode[MODE_CONTACT] = 1
+        x[X_S] = x[X_THC] - p[P_THE]
+    if x[X_DTHM] != 0.0 or p[P_GC] == 0.0:
+        mode[MODE_SLIP] = _sign(x[X_DTHM])
+
+
+@njit(cache=True)
+def mechanical_energy(x, mode, p):
+    """Kinetic + beam strain + surface spring energy [J] (dissipated by friction, v, v_e, τ)."""
+    n = p[P_N]
+    m = p[P_M]
+    l = p[P_L]
+    lam = p[P_LAM]
+    kin = 0.5 * p[P_J] * n * n * x[X_DTHM] ** 2 + 0.5 * m * l * l * x[X_DTHT] ** 2
+    # cantilever (EI = c l/3) loaded at λl and l: energy ½ yᵀ C⁻¹ y
+    ei = p[P_C] * l / 3.0
+    c11 = (lam * l) ** 3 / (3.0 * ei)
+    c12 = (lam * l) ** 2 * (3.0 * l - lam * l) / (6.0 * ei)
+    c22 = l**3 / (3.0 * ei)
+    y1 = lam * l * (x[X_THC] - x[X_THM])
+    y2 = l * (x[X_THT] - x[X_THM])
+    det = c11 * c22 - c12 * c12
+    strain = 0.5 * (c22 * y1 * y1 - 2.0 * c12 * y1 * y2 + c11 * y2 * y2) / det
+    surface = 0.5 * p[P_KE] * (lam * l * x[X_S]) ** 2
+    return kin + strain + surface
+
+
+def plant_array(plant) -> np.ndarray:
+    """Flatten validated :class:`flexarm.params.PlantParams` into the kernel's vector."""
+    from .layout import NP, P_USAT, PLANT_LUMPED
+
+    p = np.zeros(NP)
+    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
+    p[P_KIND] = PLANT_LUMPED
+    p[P_J] = mo.inertia
+    p[P_V] = mo.viscous_friction
+    p[P_N] = mo.gear_ratio
+    p[P_K] = mo.torque_constant
+    p[P_USAT] = mo.saturation_voltage
+    p[P_GC] = fr.coulomb_torque
+    p[P_STICK_LAW] = 1.0 if fr.law == "eq19" else 0.0
+    p[P_L] = li.length
+    p[P_M] = li.tip_mass
+    p[P_C] = li.stiffness
+    p[P_TAU] = li.damping_time
+    p[P_KE] = en.stiffness
+    p[P_VE] = en.damping
+    p[P_THE] = en.surface_angle
+    p[P_LAM] = en.contact_ratio
+    p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+    return p
+
+
+def fastest_rate(p: np.ndarray) -> float:
+    """|fastest eigenvalue| of the linearised plant in both modes [1/s] (chooses sub-steps)."""
+    from .layout import NX
+
+    if p[P_KIND] == PLANT_INTEGRATOR:
+        return 0.0
+    rate = 0.0
+    x0 = np.zeros(NX)
+    for contact in (0, 1):
+        mode = np.array([contact, 1], dtype=np.int64)
+        a = np.zeros((NX, NX))
+        f0 = np.zeros(NX)
+        x = x0.copy()
+        x[X_THC] = p[P_THE]
+        rhs(x, mode, 0.0, p, f0)
+        for j in range(NX):
+            xj = x.copy()
+            xj[j] += 1e-7
+            fj = np.zeros(NX)
+            rhs(xj, mode, 0.0, p, fj)
+            a[:, j] = (fj - f0) / 1e-7
+        rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
+    return rate

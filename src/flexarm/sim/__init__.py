@@ -1,0 +1,1 @@
+"""The closed-loop engine: sampling, integration, events, results."""

@@ -1,0 +1,209 @@
+"""``simulate``: one entry point for the compiled, Python-loop and checking paths.
+
+``method="compiled"`` (default)
+    the whole loop — plant, events and a compiled controller — in one numba kernel.
+``method="python"``
+    a Python loop over samples calling the compiled plant between them; any
+    object with ``step(k, t, y) -> u`` can be the controller.
+``method="checking"``
+    the Python loop with the plant integrated by SciPy ``solve_ivp`` and exact
+    event location — the independent check of the compiled path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.base import CompiledController, CompiledStepper
+from ..errors import ParameterError
+from ..params import InitialState, PlantParams, SimSettings
+from ..plant.layout import (
+    EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, NEV, NX, NY, P_USAT, X_DTHM,
+    X_DTHT, X_THM, X_THT,
+)
+from ..plant.lumped import fastest_rate, initial_mode, plant_array, update_mode_for_input
+from .integrate import W_ROWS, advance
+from .kernel import (
+    EVENT_TOL, I_CONTACT, I_EV_LOST, I_LAST, I_NEV, I_SLIP, I_STATUS, I_TICK, NINFO, NSIG,
+    SIGNALS, STATUS_COMPLETED, STATUS_DIVERGED, closed_loop, is_diverged, log_row, measure,
+    record_event,
+)
+from .result import Event, SimulationResult
+
+METHODS = ("compiled", "python", "checking")
+_STATUS = {0: "completed", 1: "diverged", 2: "failed"}
+#: capacity of the event log (events beyond it are counted, not stored)
+MAX_EVENTS = 100_000
+
+
+def state_vector(initial: InitialState) -> np.ndarray:
+    x = np.zeros(NX)
+    x[X_THM] = initial.motor_angle
+    x[X_DTHM] = initial.motor_rate
+    x[X_THT] = initial.tip_angle
+    x[X_DTHT] = initial.tip_rate
+    return x
+
+
+def choose_substeps(p: np.ndarray, settings: SimSettings) -> int:
+    """RK4 sub-steps per sample: given, or enough that h·|λ_fastest| ≤ step_stiffness."""
+    if settings.substeps is not None:
+        return settings.substeps
+    rate = fastest_rate(p)
+    return max(1, math.ceil(settings.sample_time * rate / settings.step_stiffness - 1e-9))
+
+
+def _check_types(plant, settings, initial):
+    for name, value, cls in (("plant", plant, PlantParams), ("settings", settings, SimSettings),
+                             ("initial", initial, InitialState)):
+        if not isinstance(value, cls):
+            raise ParameterError(f"{name} must be a flexarm.params.{cls.__name__}, "
+                                 f"got {type(value).__name__}")
+
+
+def simulate(plant: PlantParams, controller, settings: SimSettings | None = None, *,
+             initial: InitialState | None = None, method: str = "compiled",
+             plant_vector: np.ndarray | None = None, checking_rtol: float = 1e-11,
+             raise_on_failure: bool = False) -> SimulationResult:
+    """Simulate the sampled closed loop plant + controller.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        Block I parameters (SI).
+    controller : CompiledController or object with ``step(k, t, y)``
+        The discrete controller, sampled every ``settings.sample_time``.
+    settings : SimSettings, optional
+        Sample time, duration, sub-steps, divergence bounds.
+    initial : InitialState, optional
+        Initial plant state (default: at rest at zero).
+    method : {"compiled", "python", "checking"}
+        Which path integrates the loop (see module docstring).
+    plant_vector : ndarray, optional
+        Advanced: a prepared kernel parameter vector (e.g. a test plant) used instead of
+        ``plant``'s own.
+    checking_rtol : float
+        Relative tolerance of ``solve_ivp`` on the checking path.
+    raise_on_failure : bool
+        Raise :class:`flexarm.errors.SimulationError` instead of returning a failed result.
+    """
+    settings = settings if settings is not None else SimSettings()
+    initial = initial if initial is not None else InitialState()
+    _check_types(plant, settings, initial)
+    if method not in METHODS:
+        raise ParameterError(f"method = {method!r}: valid methods are {list(METHODS)}")
+    compiled = isinstance(controller, CompiledController)
+    if method == "compiled" and not compiled:
+        raise ParameterError(
+            f"method = 'compiled' needs a compiled controller (flexarm.control.base."
+            f"CompiledController); got {type(controller).__name__}: use method='python'"
+        )
+    if not compiled and not callable(getattr(controller, "step", None)):
+        raise ParameterError(f"controller {type(controller).__name__} has no step(k, t, y) method")
+
+    p = plant_array(plant) if plant_vector is None else np.asarray(plant_vector, dtype=float)
+    x0 = state_vector(initial)
+    nsub = choose_substeps(p, settings)
+    n = settings.n_ticks
+    T = settings.sample_time
+    names = tuple(getattr(controller, "internal_names", ()))
+    sig = np.zeros((n + 1, NSIG))
+    internals = np.zeros((n + 1, max(1, len(names))))
+    ev_t = np.zeros(MAX_EVENTS)
+    ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
+    info = np.zeros(NINFO, dtype=np.int64)
+    x_end = np.zeros(NX)
+
+    if method == "compiled":
+        cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
+        cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
+        closed_loop(p, x0, controller.kind, cp, cs, T, n, nsub, settings.divergence_angle,
+                    settings.max_events_per_tick, sig, internals, ev_t, ev_code, info, x_end)
+    else:
+        stepper = controller.stepper(plant, settings) if compiled else controller
+        if hasattr(stepper, "reset"):
+            stepper.reset()
+        if method == "checking":
+            from .checking import CheckingIntegrator
+
+            advance_fn = CheckingIntegrator(rtol=checking_rtol).advance
+        else:
+            advance_fn = advance
+        _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sig, internals,
+                     ev_t, ev_code, info, x_end)
+
+    return _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings,
+                        controller, method, nsub, raise_on_failure)
+
+
+def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sig, internals,
+                 ev_t, ev_code, info, x_end):
+    """The kernel's loop, in Python (same convention, same model functions)."""
+    x = x0.copy()
+    mode = np.zeros(2, dtype=np.int64)
+    initial_mode(x, p, mode)
+    y = np.zeros(NY)
+    w = np.zeros((W_ROWS, NX))
+    g = np.zeros((3, NEV))
+    n_ev = np.zeros(2, dtype=np.int64)
+    usat = p[P_USAT]
+    status, last = STATUS_COMPLETED, n
+    for k in range(n + 1):
+        t = k * T
+        measure(x, mode, p, y)
+        u = float(stepper.step(k, t, y.copy()))
+        if names:
+            internals[k, : len(names)] = np.asarray(getattr(stepper, "internals"))[: len(names)]
+        ua = min(max(u, -usat), usat)
+        if is_diverged(x, u, settings.divergence_angle, T):
+            status, last = STATUS_DIVERGED, k - 1
+            break
+        log_row(sig[k], t, y, u, ua)
+        if k == n:
+            break
+        if update_mode_for_input(x, mode, ua, p):
+            record_event(t, EV_BREAKAWAY, ev_t, ev_code, n_ev)
+        if advance_fn(x, mode, ua, p, t, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
+                      settings.max_events_per_tick):
+            status, last = 2, k
+            break
+    info[:] = (status, last, n_ev[0], n_ev[1], mode[MODE_CONTACT], mode[MODE_SLIP],
+               last + 1 if status != STATUS_COMPLETED else n)
+    x_end[:] = x
+
+
+def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings, controller,
+                 method, nsub, raise_on_failure):
+    status = _STATUS[int(info[I_STATUS])]
+    last = int(info[I_LAST])
+    rows = slice(0, last + 1)
+    signals = {name: sig[rows, j].copy() for j, (name, _, _) in enumerate(SIGNALS)}
+    internal = {name: internals[rows, j].copy() for j, name in enumerate(names)}
+    n_ev = int(info[I_NEV])
+    events = tuple(Event(float(ev_t[i]), EVENT_NAMES[int(ev_code[i])]) for i in range(n_ev))
+    if status == "completed":
+        message = (f"completed {settings.duration:g} s ({settings.n_ticks} samples, "
+                   f"{nsub} RK4 sub-steps each), {n_ev} events")
+    else:
+        t_fail = int(info[I_TICK]) * settings.sample_time
+        mode = ("contact" if info[I_CONTACT] else "free") + ", " + {
+            0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[I_SLIP])]
+        values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
+            ("θm", "θ̇m", "θt", "θ̇t", "θc", "s"), x_end))
+        if status == "diverged":
+            message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
+                       f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "
+                       f"stops at the last good sample t = {max(last, 0) * settings.sample_time:.6g} s")
+        else:
+            message = (f"failed at t = {t_fail:.6g} s in mode ({mode}): more than "
+                       f"{settings.max_events_per_tick} mode switches within one sample "
+                       f"(chattering); state {values}; raise max_events_per_tick or add damping")
+    result = SimulationResult(signals=signals, internals=internal, events=events, status=status,
+                              message=message, plant=plant, settings=settings,
+                              controller=controller, method=method, substeps=nsub,
+                              final_state=x_end.copy(), events_lost=int(info[I_EV_LOST]))
+    if raise_on_failure:
+        result.raise_for_status()
+    return result

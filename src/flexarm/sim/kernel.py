@@ -1,0 +1,168 @@
+"""The compiled closed-loop kernel.
+
+Sample-and-hold convention (written once, here, and tested): at tick
+t_k = k·T (k an integer, never accumulated) the controller sees the plant at
+t_k (after everything that happened on [t_{k−1}, t_k]), produces u_k, and
+u_k is held on [t_k, t_{k+1}). Row k of the log holds x(t_k) with u_k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..control.compiled import controller_step
+from ..plant.layout import (
+    EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NEV, NX, NY, P_KIND, P_USAT, PLANT_INTEGRATOR,
+    X_DTHM, X_DTHT, X_S, X_THC, X_THM, X_THT, Y_CONTACT, Y_DTHC, Y_DTHM, Y_DTHT, Y_FE, Y_GL,
+    Y_SLIP, Y_THC, Y_THM, Y_THT,
+)
+from ..plant.lumped import initial_mode, link_outputs, update_mode_for_input
+from .integrate import W_ROWS, advance
+
+#: Logged signals: (name, unit, long name). Column i of the signal log.
+SIGNALS = (
+    ("time", "s", "time"),
+    ("motor_angle", "rad", "motor angle θm (gear output)"),
+    ("motor_rate", "rad/s", "motor rate θ̇m"),
+    ("tip_angle", "rad", "tip angle θt"),
+    ("tip_rate", "rad/s", "tip rate θ̇t"),
+    ("contact_angle", "rad", "angle θc of the point λl"),
+    ("contact_rate", "rad/s", "rate θ̇c of the point λl"),
+    ("contact_force", "N", "contact force F_e on the environment"),
+    ("coupling_torque", "N m", "coupling torque Γ_l at the link root"),
+    ("command_voltage", "V", "commanded voltage u"),
+    ("applied_voltage", "V", "applied (saturated) voltage"),
+    ("contact", "1", "in contact (1) or free (0)"),
+    ("slip", "1", "motor slipping forwards (1), backwards (-1) or stuck (0)"),
+)
+NSIG = len(SIGNALS)
+(S_T, S_THM, S_DTHM, S_THT, S_DTHT, S_THC, S_DTHC, S_FE, S_GL, S_U, S_UA, S_CONTACT,
+ S_SLIP) = range(NSIG)
+
+STATUS_COMPLETED = 0
+STATUS_DIVERGED = 1
+STATUS_FAILED = 2
+
+# info vector returned by the kernel
+I_STATUS, I_LAST, I_NEV, I_EV_LOST, I_CONTACT, I_SLIP, I_TICK = range(7)
+NINFO = 7
+
+#: how far past zero an event may be seen unbracketed before it is applied late:
+#: gap [rad], force [N], motor rate [rad/s], torque [N·m]
+EVENT_TOL = np.array([1e-10, 1e-9, 1e-10, 1e-9])
+
+
+@njit(cache=True)
+def measure(x, mode, p, y):
+    """True plant signals at a sample instant, into the measurement vector y."""
+    y[Y_THM] = x[X_THM]
+    y[Y_DTHM] = x[X_DTHM]
+    y[Y_THT] = x[X_THT]
+    y[Y_DTHT] = x[X_DTHT]
+    y[Y_THC] = x[X_THC]
+    if p[P_KIND] == PLANT_INTEGRATOR:
+        y[Y_DTHC] = 0.0
+        y[Y_FE] = 0.0
+        y[Y_GL] = 0.0
+    else:
+        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
+        y[Y_DTHC] = dthc
+        y[Y_FE] = fe
+        y[Y_GL] = gl
+    y[Y_CONTACT] = mode[MODE_CONTACT]
+    y[Y_SLIP] = mode[MODE_SLIP]
+
+
+@njit(cache=True)
+def log_row(row, t, y, u, ua):
+    row[S_T] = t
+    row[S_THM] = y[Y_THM]
+    row[S_DTHM] = y[Y_DTHM]
+    row[S_THT] = y[Y_THT]
+    row[S_DTHT] = y[Y_DTHT]
+    row[S_THC] = y[Y_THC]
+    row[S_DTHC] = y[Y_DTHC]
+    row[S_FE] = y[Y_FE]
+    row[S_GL] = y[Y_GL]
+    row[S_U] = u
+    row[S_UA] = ua
+    row[S_CONTACT] = y[Y_CONTACT]
+    row[S_SLIP] = y[Y_SLIP]
+
+
+@njit(cache=True)
+def is_diverged(x, u, div_angle, T):
+    """Non-finite values, or angles/rates beyond the declared bounds."""
+    if not np.isfinite(u):
+        return True
+    for i in range(NX):
+        if not np.isfinite(x[i]):
+            return True
+    for i in (X_THM, X_THT, X_THC, X_S):
+        if abs(x[i]) > div_angle:
+            return True
+    for i in (X_DTHM, X_DTHT):
+        if abs(x[i]) * T > div_angle:
+            return True
+    return False
+
+
+@njit(cache=True)
+def record_event(t, code, ev_t, ev_code, n_ev):
+    k = n_ev[0]
+    if k < ev_t.shape[0]:
+        ev_t[k] = t
+        ev_code[k] = code
+        n_ev[0] = k + 1
+    else:
+        n_ev[1] += 1
+
+
+@njit(cache=True)
+def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev,
+                sig, internals, ev_t, ev_code, info, x_end):
+    """Run a compiled controller against the plant for n_ticks samples.
+
+    Logs rows 0..n_ticks of ``sig`` (columns :data:`SIGNALS`) and ``internals``;
+    events into ev_t/ev_code. ``info`` receives status, last valid row, event
+    counts and the mode at the end (or at failure); ``x_end`` the final (or
+    offending) state.
+    """
+    x = x0.copy()
+    mode = np.zeros(2, dtype=np.int64)
+    initial_mode(x, p, mode)
+    y = np.zeros(NY)
+    w = np.zeros((W_ROWS, NX))
+    g = np.zeros((3, NEV))
+    n_ev = np.zeros(2, dtype=np.int64)
+    usat = p[P_USAT]
+    status = STATUS_COMPLETED
+    last = n_ticks
+    for k in range(n_ticks + 1):
+        t = k * T
+        measure(x, mode, p, y)
+        u = controller_step(kind, k, t, y, cp, cs, internals[k])
+        ua = min(max(u, -usat), usat)
+        if is_diverged(x, u, div_angle, T):
+            status = STATUS_DIVERGED
+            last = k - 1
+            break
+        log_row(sig[k], t, y, u, ua)
+        if k == n_ticks:
+            break
+        if update_mode_for_input(x, mode, ua, p):
+            record_event(t, EV_BREAKAWAY, ev_t, ev_code, n_ev)
+        if advance(x, mode, ua, p, t, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev, max_ev):
+            status = STATUS_FAILED
+            last = k
+            break
+    info[I_STATUS] = status
+    info[I_LAST] = last
+    info[I_NEV] = n_ev[0]
+    info[I_EV_LOST] = n_ev[1]
+    info[I_CONTACT] = mode[MODE_CONTACT]
+    info[I_SLIP] = mode[MODE_SLIP]
+    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
+    for i in range(NX):
+        x_end[i] = x[i]
