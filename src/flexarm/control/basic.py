@@ -8,7 +8,7 @@ for its logged internals. It returns the commanded voltage (before saturation).
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import njit
 
 from ..plant.layout import Y_DTHM, Y_THM
 from .trajectory import NTRAJ, trajectory

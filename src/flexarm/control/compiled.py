@@ -1,24 +1,23 @@
 """The registry of controllers that run inside the compiled kernel.
 
-The kernel dispatches on an integer kind; each kind is one module's ``step``.
-A user's own idea runs without recompiling the package through the Python
-loop (:class:`flexarm.control.base.PythonController`).
+The kernel dispatches on an integer kind (:mod:`flexarm.control.kinds`); each
+kind is one module's ``step``. A user's own idea runs without recompiling the
+package through the Python loop (see :mod:`flexarm.control.base`).
 """
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import njit
 
+from .apidsmc import apidsmc_step
 from .basic import hold_step, pd_step, tick_step
-
-CTRL_HOLD = 0
-CTRL_TICK = 1
-CTRL_PD = 2
-CTRL_APIDSMC = 3
+from .kinds import CTRL_APIDSMC, CTRL_PD, CTRL_TICK
 
 
 @njit(cache=True)
 def controller_step(kind, k, t, y, cp, cs, out):
+    if kind == CTRL_APIDSMC:
+        return apidsmc_step(k, t, y, cp, cs, out)
     if kind == CTRL_PD:
         return pd_step(k, t, y, cp, cs, out)
     if kind == CTRL_TICK:

@@ -10,7 +10,7 @@ from pydantic import Field
 from .._validation import Frozen
 from .base import CompiledController
 from .basic import PD_INTERNALS, PD_NP
-from .compiled import CTRL_HOLD, CTRL_PD, CTRL_TICK
+from .kinds import CTRL_HOLD, CTRL_PD, CTRL_TICK
 from .trajectory import ConstantTrajectory, Trajectory
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 NTRAJ = 5
 TRAJ_CONSTANT = 0

@@ -26,7 +26,7 @@ Signs: angles grow towards the surface; F_e > 0 presses on it.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .layout import (
     EV_BREAKAWAY, EV_CONTACT, EV_SEPARATION, EV_STOP, MODE_CONTACT, MODE_SLIP, NEV,
@@ -288,3 +288,20 @@ def fastest_rate(p: np.ndarray) -> float:
             a[:, j] = (fj - f0) / 1e-7
         rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
     return rate
+
+
+@njit(cache=True)
+def contact_stiff_rate(m, l, c, tau, ke, ve, lam):
+    """≈ |fastest eigenvalue| of contact at λl: |∂θ̇c/∂θc| of eq. (12) [1/s].
+
+    Within 2 % of the true value for the paper's arm (−255 s⁻¹ at λ = 0.8,
+    −1.7·10³ s⁻¹ at 0.95); used to choose sub-steps cheaply inside the kernel.
+    """
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    m11 = m * l * lam * (3.0 - lam)
+    m12 = 2.0 * ve * l3 + k2 * tau
+    m21 = 2.0 * m * l
+    m22 = (3.0 - lam) * ve * l3
+    det = m11 * m22 - m12 * m21
+    return abs((m11 * (-(3.0 - lam) * ke * l3) - m21 * (-k2 - 2.0 * ke * l3)) / det)

@@ -8,7 +8,7 @@ state at the event is the integrator's own state there, not an interpolation.
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import njit
 
 from ..plant.layout import NEV, NX
 from ..plant.lumped import apply_event, event_values, rhs

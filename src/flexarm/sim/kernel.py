@@ -9,7 +9,7 @@ u_k is held on [t_k, t_{k+1}). Row k of the log holds x(t_k) with u_k.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..control.compiled import controller_step
 from ..plant.layout import (

@@ -1,0 +1,275 @@
+"""Block IV: adaptive PID sliding-mode control with a disturbance observer (APIDSMC + DO).
+
+Discrete at T with zero-order hold; Blocks II (target impedance) and III
+(fictitious arm, λ̂) run inside the same compiled step. Read as in spec §3–§5:
+
+* y = θt^f while the fictitious arm is free, θc^f in contact (option: θm, eq. 27 literally)
+* e = θr − y, E = ∫e, θ̇er = θ̇r + k1 e + k0 E, σ = ẏ − θ̇er, θ̈er = θ̈r + k1 ė + k0 e
+* a = −v n²/(J n² + m l²), b = K n/(J n² + m l²), z = −λ̂ l F̂e/(J n² + m l²)    (27)
+* u_PID = (K_P e + K_I E + K_D ė)/b                                           (35)
+* u_s = −(a ẏ + z − θ̈er + k_s σ + k_st sat(σ/φ))/b                             (36)
+* ê = d̂ + (∂p/∂σ)σ, u_n = −ê/b                                                 (38, 43)
+* d̂' = −(∂p/∂σ)(a ẏ + b u_applied + z − θ̈er + ê)                               (45)
+* K̇_P = −η1 σ e, K̇_I = −η2 σ E, K̇_D = −η3 σ ė                                  (39)
+
+Every integrator state at t_k depends only on samples before t_k (forward Euler:
+E_{k+1} = E_k + T e_k, the same for K_P, K_I, K_D and d̂).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+import numpy as np
+from .._jit import njit
+from pydantic import Field, model_validator
+
+from .._validation import Frozen
+from ..estimation.fictitious_arm import (
+    F_CONTACT, F_DTHT, F_THC, F_THT, NF, fict_advance, fict_outputs, update_contact_ratio,
+)
+from ..params import PlantParams, preset_table
+from ..plant.layout import NP, P_J, P_K, P_KE, P_L, P_M, P_N, P_THE, P_USAT, P_V, Y_DTHM, Y_FE, Y_GL, Y_THM
+from ..plant.lumped import plant_array
+from .base import CompiledController
+from .kinds import CTRL_APIDSMC
+from .impedance import check_target_stiffness, impedance_advance, impedance_accel, target_stiffness
+from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
+
+# ---- parameter vector layout: nominal plant vector, then these
+(C_T, C_K0, C_K1, C_ETA1, C_ETA2, C_ETA3, C_KS, C_KST, C_PHI, C_DPDS, C_USE_DO, C_FF,
+ C_YMODE, C_FMODE, C_FD, C_THD, C_ALPHA, C_LMIN, C_LMAX, C_GBOUND, C_KDR, C_KMR,
+ C_KP0, C_KI0, C_KD0, C_LAM0) = range(NP, NP + 26)
+C_TRAJ = NP + 26
+NCP = C_TRAJ + NTRAJ
+
+FF_SIGNED, FF_ABS, FF_NONE = 0, 1, 2
+Y_FICTITIOUS, Y_MOTOR = 0, 1
+F_ESTIMATE, F_SENSOR = 0, 1
+
+# ---- state vector layout
+(S_E, S_KP, S_KI, S_KD, S_DHAT, S_EPS, S_DEPS, S_LAM, S_THM_PREV, S_STARTED) = range(10)
+S_F = 10  # fictitious-arm state (NF slots)
+NCS = S_F + NF
+
+INTERNALS = (
+    "theta_d", "theta_ref", "theta_ref_rate", "controlled_angle", "error", "error_integral",
+    "sigma", "K_P", "K_I", "K_D", "d_hat", "e_hat", "u_pid", "u_s", "u_n",
+    "lambda_hat", "force_estimate", "target_stiffness", "fict_tip_angle",
+    "fict_contact_angle", "fict_contact", "fict_coupling_torque",
+)
+
+
+@njit(cache=True)
+def _sat(v):
+    return min(max(v, -1.0), 1.0)
+
+
+@njit(cache=True)
+def apidsmc_step(k, t, y, cp, cs, out):
+    """One sample of Blocks III → II → IV; returns the commanded voltage."""
+    T = cp[C_T]
+    pn = cp[:NP]
+    thm = y[Y_THM]
+    f = cs[S_F:S_F + NF]
+    if cs[S_STARTED] == 0.0:  # the fictitious arm starts at rest on the measured motor angle
+        cs[S_STARTED] = 1.0
+        cs[S_THM_PREV] = thm
+        f[F_THT] = thm
+        f[F_DTHT] = 0.0
+        f[F_THC] = thm
+        cs[S_KP] = cp[C_KP0]
+        cs[S_KI] = cp[C_KI0]
+        cs[S_KD] = cp[C_KD0]
+        cs[S_LAM] = cp[C_LAM0]
+    lam = cs[S_LAM]
+    # ---- Block III: fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24)
+    if k > 0:
+        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, np.empty((3, NF)))
+    dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
+    ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, pn, lam)
+    if f[F_CONTACT] > 0.5:
+        lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, y[Y_GL], cp[C_LMIN], cp[C_LMAX])
+        cs[S_LAM] = lam
+    cs[S_THM_PREV] = thm
+    force = fe_f if cp[C_FMODE] == F_ESTIMATE else y[Y_FE]
+    # ---- Block II: target impedance (20) with k_p of (23)
+    l = pn[P_L]
+    kp = target_stiffness(cp[C_FD], pn[P_KE], lam, l, cp[C_THD], pn[P_THE])
+    thd, dthd, ddthd = trajectory(cp[C_TRAJ:C_TRAJ + NTRAJ], t)
+    eps = cs[S_EPS]
+    deps = cs[S_DEPS]
+    ddeps = impedance_accel(eps, deps, force, kp, cp[C_KDR], cp[C_KMR])
+    thr = thd - eps
+    dthr = dthd - deps
+    ddthr = ddthd - ddeps
+    # ---- Block IV: APIDSMC (+ DO)
+    if cp[C_YMODE] == Y_MOTOR:
+        yc = thm
+        dyc = y[Y_DTHM]
+    elif f[F_CONTACT] > 0.5:
+        yc = f[F_THC]
+        dyc = dthc_f
+    else:
+        yc = f[F_THT]
+        dyc = f[F_DTHT]
+    n = pn[P_N]
+    inertia = pn[P_J] * n * n + pn[P_M] * l * l
+    a = -pn[P_V] * n * n / inertia
+    b = pn[P_K] * n / inertia
+    z = -lam * l * force / inertia
+    e = thr - yc
+    de = dthr - dyc
+    E = cs[S_E]
+    dther = dthr + cp[C_K1] * e + cp[C_K0] * E
+    sigma = dyc - dther
+    ddther = ddthr + cp[C_K1] * de + cp[C_K0] * e
+    KP = cs[S_KP]
+    KI = cs[S_KI]
+    KD = cs[S_KD]
+    u_pid = (KP * e + KI * E + KD * de) / b
+    ffm = cp[C_FF]
+    if ffm == FF_SIGNED:
+        ff = -ddther
+    elif ffm == FF_ABS:
+        ff = -abs(dther)
+    else:
+        ff = 0.0
+    u_s = -(a * dyc + z + ff + cp[C_KS] * sigma + cp[C_KST] * _sat(sigma / cp[C_PHI])) / b
+    use_do = cp[C_USE_DO] != 0.0
+    e_hat = cs[S_DHAT] + cp[C_DPDS] * sigma if use_do else 0.0
+    u_n = -e_hat / b
+    u = u_pid + u_s + u_n
+    usat = pn[P_USAT]
+    ua = min(max(u, -usat), usat)
+    # ---- updates for the next sample (forward Euler)
+    if use_do:
+        cs[S_DHAT] += T * (-cp[C_DPDS] * (a * dyc + b * ua + z - ddther + e_hat))
+    KP -= T * cp[C_ETA1] * sigma * e
+    KI -= T * cp[C_ETA2] * sigma * E
+    KD -= T * cp[C_ETA3] * sigma * de
+    gb = cp[C_GBOUND]
+    if gb > 0.0:
+        KP = min(max(KP, -gb), gb)
+        KI = min(max(KI, -gb), gb)
+        KD = min(max(KD, -gb), gb)
+    cs[S_KP] = KP
+    cs[S_KI] = KI
+    cs[S_KD] = KD
+    cs[S_E] = E + T * e
+    cs[S_EPS], cs[S_DEPS] = impedance_advance(eps, deps, force, kp, cp[C_KDR], cp[C_KMR], T, 1)
+    # ---- internals
+    out[0] = thd
+    out[1] = thr
+    out[2] = dthr
+    out[3] = yc
+    out[4] = e
+    out[5] = E
+    out[6] = sigma
+    out[7] = cs[S_KP]
+    out[8] = cs[S_KI]
+    out[9] = cs[S_KD]
+    out[10] = cs[S_DHAT]
+    out[11] = e_hat
+    out[12] = u_pid
+    out[13] = u_s
+    out[14] = u_n
+    out[15] = lam
+    out[16] = force
+    out[17] = kp
+    out[18] = f[F_THT]
+    out[19] = f[F_THC]
+    out[20] = f[F_CONTACT]
+    out[21] = gl_f
+    return u
+
+
+_PAPER = preset_table("paper")
+
+
+class APIDSMC(Frozen, CompiledController):
+    """The paper's impedance controller: Blocks II–IV with the fictitious arm of Block III.
+
+    Defaults are the paper preset (Table II converted by the per-degree rule, spec §1)
+    and the spec's readings for what the paper leaves open. ``nominal`` is the
+    plant model the controller and the fictitious arm believe in; the simulated
+    plant may differ from it.
+    """
+
+    kind: ClassVar[int] = CTRL_APIDSMC
+    internal_names: ClassVar[tuple[str, ...]] = INTERNALS
+
+    nominal: PlantParams = Field(description="plant model used by the controller and Block III")
+    trajectory: Trajectory = Field(default_factory=PaperTrajectory, discriminator="kind")
+    desired_force: float = Field(_PAPER["F_d"], gt=0, description="F_d [N]")
+    impedance_angle: float = Field(_PAPER["theta_d"], description="θd in eq. (23) [rad]")
+    damping_ratio: float = Field(1.0 / 3.0, gt=0, description="k_d/k_p [s]")
+    mass_ratio: float = Field(1.0 / 100.0, gt=0, description="k_m/k_p [s²]")
+    k0: float = Field(_PAPER["k0"], gt=0, description="k_0 of θ̇er [1/s²]")
+    k1: float = Field(_PAPER["k1"], gt=0, description="k_1 of θ̇er [1/s]")
+    KP0: float = Field(_PAPER["KP0"], description="K_P(0) [1/s²]")
+    KI0: float = Field(_PAPER["KI0"], description="K_I(0) [1/s³]")
+    KD0: float = Field(_PAPER["KD0"], description="K_D(0) [1/s]")
+    eta1: float = Field(_PAPER["eta1"], ge=0, description="η1 of eq. (39) [1/(s·rad²)]")
+    eta2: float = Field(_PAPER["eta2"], ge=0, description="η2 of eq. (39)")
+    eta3: float = Field(_PAPER["eta3"], ge=0, description="η3 of eq. (39)")
+    k_s: float = Field(_PAPER["k_s"], ge=0, description="k_s of eq. (36) [1/s]")
+    k_st: float = Field(_PAPER["k_st"], ge=0, description="k_st of eq. (36) [rad/s²]")
+    boundary_layer: float = Field(_PAPER["phi"], gt=0, description="φ of sat(σ/φ) [rad/s]")
+    observer_gain: float = Field(_PAPER["dp_dsigma"], gt=0, description="∂p/∂σ [1/s]")
+    observer: bool = Field(True, description="disturbance observer on (u_n) or off (baseline)")
+    feedforward: Literal["signed", "abs", "none"] = Field(
+        "signed", description="eq. (36) term: −θ̈er (spec), −|θ̇er| (as printed) or none")
+    controlled_angle: Literal["fictitious", "motor"] = Field(
+        "fictitious", description="y: θt^f then θc^f (spec), or θm (eq. 27 literally)")
+    force_source: Literal["estimate", "sensor"] = Field(
+        "estimate", description="F in Blocks II/IV: Block III's F̂e or an ideal force sensor")
+    learning_rate: float = Field(_PAPER["alpha"] / 1e-3, ge=0,
+                                 description="α/T of eq. (24) [1/(N·m·s)] (α = 2e-4 per 1 ms)")
+    initial_contact_ratio: float = Field(0.5, gt=0, lt=1, description="λ̂(0)")
+    contact_ratio_min: float = Field(0.2, gt=0, lt=1, description="lower bound of λ̂")
+    contact_ratio_max: float = Field(0.95, gt=0, lt=1, description="upper bound of λ̂")
+    gain_bound: float = Field(0.0, ge=0, description="|K_P|,|K_I|,|K_D| ≤ bound (0: unbounded)")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        lo, hi, l0 = self.contact_ratio_min, self.contact_ratio_max, self.initial_contact_ratio
+        if not lo <= l0 <= hi:
+            raise ValueError(f"initial_contact_ratio = {l0!r} must lie in [contact_ratio_min, "
+                             f"contact_ratio_max] = [{lo!r}, {hi!r}]")
+        en, li = self.nominal.environment, self.nominal.link
+        check_target_stiffness(self.desired_force, en.stiffness, lo, li.length,
+                               self.impedance_angle, en.surface_angle)
+        return self
+
+    def parameter_vector(self, plant, settings) -> np.ndarray:
+        cp = np.zeros(NCP)
+        cp[:NP] = plant_array(self.nominal)
+        T = settings.sample_time
+        cp[C_T] = T
+        cp[C_K0], cp[C_K1] = self.k0, self.k1
+        cp[C_ETA1], cp[C_ETA2], cp[C_ETA3] = self.eta1, self.eta2, self.eta3
+        cp[C_KS], cp[C_KST], cp[C_PHI] = self.k_s, self.k_st, self.boundary_layer
+        cp[C_DPDS] = self.observer_gain
+        cp[C_USE_DO] = 1.0 if self.observer else 0.0
+        cp[C_FF] = {"signed": FF_SIGNED, "abs": FF_ABS, "none": FF_NONE}[self.feedforward]
+        cp[C_YMODE] = Y_FICTITIOUS if self.controlled_angle == "fictitious" else Y_MOTOR
+        cp[C_FMODE] = F_ESTIMATE if self.force_source == "estimate" else F_SENSOR
+        cp[C_FD], cp[C_THD] = self.desired_force, self.impedance_angle
+        cp[C_ALPHA] = self.learning_rate * T
+        cp[C_LMIN], cp[C_LMAX] = self.contact_ratio_min, self.contact_ratio_max
+        cp[C_GBOUND] = self.gain_bound
+        cp[C_KDR], cp[C_KMR] = self.damping_ratio, self.mass_ratio
+        cp[C_KP0], cp[C_KI0], cp[C_KD0] = self.KP0, self.KI0, self.KD0
+        cp[C_LAM0] = self.initial_contact_ratio
+        cp[C_TRAJ:] = self.trajectory.vector()
+        return cp
+
+    def initial_state(self, plant, settings) -> np.ndarray:
+        return np.zeros(NCS)
+
+    @classmethod
+    def paper(cls, nominal: PlantParams, **overrides) -> "APIDSMC":
+        """Table II through the per-degree rule (the defaults), with overrides."""
+        return cls(nominal=nominal, **overrides)
+

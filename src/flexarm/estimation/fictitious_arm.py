@@ -1,0 +1,165 @@
+"""Block III: the fictitious arm and contact-length estimation (eq. 24).
+
+A copy of the link model with *nominal* parameters and the estimated contact
+ratio λ̂, driven by the measured motor angle θm (linearly interpolated within
+each sample). It yields θt^f, θc^f, θ̇c^f, the contact-force estimate F̂e and
+the coupling torque Γ_l^f; eq. (24) moves λ̂ by α(Γ_l^f − Γ_l) each sample
+while the fictitious arm is in contact.
+
+Fictitious state ``f`` = (θt^f, θ̇t^f, θc^f, s^f, contact^f), s^f the surface
+deflection as in :mod:`flexarm.plant.lumped`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import njit
+
+from ..plant.layout import P_BILATERAL, P_C, P_KE, P_L, P_M, P_TAU, P_THE, P_VE
+from ..plant.lumped import contact_stiff_rate, link_contact, link_free
+
+F_THT, F_DTHT, F_THC, F_S, F_CONTACT = range(5)
+NF = 5
+#: the fictitious arm keeps h·|fastest rate| below this
+FICT_STEP_STIFFNESS = 0.25
+FICT_MAX_SUBSTEPS = 64
+
+
+@njit(cache=True)
+def fict_outputs(f, thm, dthm, pn, lam):
+    """(θ̈t^f, θ̇c^f, F̂e, Γ_l^f) for motor angle/rate (θm, θ̇m)."""
+    m = pn[P_M]
+    l = pn[P_L]
+    c = pn[P_C]
+    tau = pn[P_TAU]
+    if f[F_CONTACT] > 0.5:
+        return link_contact(thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], m, l, c, tau,
+                            pn[P_KE], pn[P_VE], pn[P_THE], lam)
+    ddtht, gl = link_free(thm, dthm, f[F_THT], f[F_DTHT], m, l, c, tau)
+    dthc = dthm + 0.5 * lam * (3.0 - lam) * (f[F_DTHT] - dthm)
+    return ddtht, dthc, 0.0, gl
+
+
+@njit(cache=True)
+def _fict_deriv(f, thm, dthm, pn, lam):
+    ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam)
+    if f[F_CONTACT] > 0.5:
+        ds = dthc
+    else:
+        ds = -f[F_S] * pn[P_KE] / pn[P_VE]
+    return f[F_DTHT], ddtht, dthc, ds
+
+
+@njit(cache=True)
+def _fict_rk4(f, thm0, dthm, h, pn, lam, out):
+    """RK4 step of the link-only system with θm(t) = thm0 + dthm·(t − t0)."""
+    a1, b1, c1, d1 = _fict_deriv(f, thm0, dthm, pn, lam)
+    out[F_CONTACT] = f[F_CONTACT]
+    out[F_THT] = f[F_THT] + 0.5 * h * a1
+    out[F_DTHT] = f[F_DTHT] + 0.5 * h * b1
+    out[F_THC] = f[F_THC] + 0.5 * h * c1
+    out[F_S] = f[F_S] + 0.5 * h * d1
+    a2, b2, c2, d2 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam)
+    out[F_THT] = f[F_THT] + 0.5 * h * a2
+    out[F_DTHT] = f[F_DTHT] + 0.5 * h * b2
+    out[F_THC] = f[F_THC] + 0.5 * h * c2
+    out[F_S] = f[F_S] + 0.5 * h * d2
+    a3, b3, c3, d3 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam)
+    out[F_THT] = f[F_THT] + h * a3
+    out[F_DTHT] = f[F_DTHT] + h * b3
+    out[F_THC] = f[F_THC] + h * c3
+    out[F_S] = f[F_S] + h * d3
+    a4, b4, c4, d4 = _fict_deriv(out, thm0 + h * dthm, dthm, pn, lam)
+    out[F_THT] = f[F_THT] + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    out[F_DTHT] = f[F_DTHT] + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    out[F_THC] = f[F_THC] + h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    out[F_S] = f[F_S] + h / 6.0 * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+
+
+@njit(cache=True)
+def _fict_event(f, thm, dthm, pn, lam):
+    """> 0 while the current mode holds: the gap (free) or F̂e (unilateral contact)."""
+    if f[F_CONTACT] > 0.5:
+        if pn[P_BILATERAL] != 0.0:
+            return 1.0
+        ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam)
+        return fe
+    return pn[P_THE] + f[F_S] - f[F_THC]
+
+
+@njit(cache=True)
+def _fict_switch(f, thm, pn, lam):
+    if f[F_CONTACT] > 0.5:
+        f[F_CONTACT] = 0.0
+        f[F_THC] = thm + 0.5 * lam * (3.0 - lam) * (f[F_THT] - thm)
+        f[F_S] = f[F_THC] - pn[P_THE]
+    else:
+        f[F_CONTACT] = 1.0
+        f[F_S] = f[F_THC] - pn[P_THE]
+
+
+@njit(cache=True)
+def fict_substeps(pn, lam, T):
+    rate = contact_stiff_rate(pn[P_M], pn[P_L], pn[P_C], pn[P_TAU], pn[P_KE], pn[P_VE], lam)
+    n = int(math.ceil(T * rate / FICT_STEP_STIFFNESS))
+    return min(max(n, 1), FICT_MAX_SUBSTEPS)
+
+
+@njit(cache=True)
+def fict_advance(f, thm0, thm1, T, pn, lam, w):
+    """Advance the fictitious arm over one sample, θm going linearly thm0 → thm1.
+
+    Contact start/separation are located by bisection on the step length.
+    Returns the number of mode switches. ``w`` is a (3, NF) work array.
+    """
+    dthm = (thm1 - thm0) / T
+    nsub = fict_substeps(pn, lam, T)
+    h = T / nsub
+    f1 = w[0]
+    ft = w[1]
+    switches = 0
+    for j in range(nsub):
+        done = 0.0
+        for _ in range(8):  # at most a few switches per sub-step
+            rem = h - done
+            t_a = j * h + done
+            thm_a = thm0 + dthm * t_a
+            g0 = _fict_event(f, thm_a, dthm, pn, lam)
+            _fict_rk4(f, thm_a, dthm, rem, pn, lam, f1)
+            g1 = _fict_event(f1, thm_a + dthm * rem, dthm, pn, lam)
+            if not (g1 <= 0.0 and (g0 > 0.0 or g1 < -1e-10)):
+                for i in range(NF):
+                    f[i] = f1[i]
+                break
+            lo = 0.0
+            hi = rem
+            if g0 > 0.0:
+                for _ in range(60):
+                    if hi - lo <= 1e-13:
+                        break
+                    tm = 0.5 * (lo + hi)
+                    _fict_rk4(f, thm_a, dthm, tm, pn, lam, ft)
+                    if _fict_event(ft, thm_a + dthm * tm, dthm, pn, lam) > 0.0:
+                        lo = tm
+                    else:
+                        hi = tm
+            else:
+                hi = 0.0
+            if hi > 0.0:
+                _fict_rk4(f, thm_a, dthm, hi, pn, lam, ft)
+                for i in range(NF):
+                    f[i] = ft[i]
+            _fict_switch(f, thm_a + dthm * hi, pn, lam)
+            switches += 1
+            done += hi
+            if h - done <= 1e-15 * h:
+                break
+    return switches
+
+
+@njit(cache=True)
+def update_contact_ratio(lam, alpha, gl_fict, gl_meas, lam_min, lam_max):
+    """Eq. (24): λ̂ ← clip(λ̂ + α(Γ_l^f − Γ_l), λ_min, λ_max)."""
+    lam = lam + alpha * (gl_fict - gl_meas)
+    return min(max(lam, lam_min), lam_max)
