@@ -26,7 +26,8 @@ from pydantic import Field, model_validator
 
 from .._validation import Frozen
 from ..estimation.fictitious_arm import (
-    F_CONTACT, F_DTHT, F_THC, F_THT, NF, fict_advance, fict_outputs, update_contact_ratio,
+    F_CONTACT, F_DTHT, F_THC, F_THT, NF, fict_advance, fict_matrix_inverse, fict_outputs,
+    update_contact_ratio,
 )
 from ..params import PlantParams, preset_table
 from ..plant.layout import NP, P_J, P_K, P_KE, P_L, P_M, P_N, P_THE, P_USAT, P_V, Y_DTHM, Y_FE, Y_GL, Y_THM
@@ -50,7 +51,8 @@ F_ESTIMATE, F_SENSOR = 0, 1
 # ---- state vector layout
 (S_E, S_KP, S_KI, S_KD, S_DHAT, S_EPS, S_DEPS, S_LAM, S_THM_PREV, S_STARTED) = range(10)
 S_F = 10  # fictitious-arm state (NF slots)
-NCS = S_F + NF
+S_W = S_F + NF  # work space of the fictitious arm's integrator (3·NF slots)
+NCS = S_W + 3 * NF
 
 INTERNALS = (
     "theta_d", "theta_ref", "theta_ref_rate", "controlled_angle", "error", "error_integral",
@@ -84,10 +86,11 @@ def apidsmc_step(k, t, y, cp, cs, out):
         cs[S_LAM] = cp[C_LAM0]
     lam = cs[S_LAM]
     # ---- Block III: fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24)
+    mi = fict_matrix_inverse(pn, lam)
     if k > 0:
-        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, np.empty((3, NF)))
+        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, mi, cs[S_W:S_W + 3 * NF].reshape((3, NF)))
     dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
-    ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, pn, lam)
+    ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, pn, lam, mi)
     if f[F_CONTACT] > 0.5:
         lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, y[Y_GL], cp[C_LMIN], cp[C_LMAX])
         cs[S_LAM] = lam

@@ -6,7 +6,7 @@ A trajectory is a float64 vector ``tr`` of length :data:`NTRAJ`; ``tr[0]`` is th
 kind    name            parameters (SI)
 ======  ==============  ==================================================
 0       constant        tr[1] = angle [rad]
-1       paper (56)      none: 5t², 10t − 5, 10(4t − t²/2) − 50, 30 (degrees)
+1       paper (56)      tr[1] = output units per degree (π/180 for SI): 5t², 10t − 5, …
 2       ramp            tr[1] θ0, tr[2] θ1 [rad], tr[3] t0, tr[4] t1 [s] (linear in between)
 ======  ==============  ==================================================
 """
@@ -30,16 +30,17 @@ _D2R = math.pi / 180.0
 def trajectory(tr, t):
     """(θd, θ̇d, θ̈d) at time t."""
     kind = int(tr[0])
-    if kind == TRAJ_PAPER:  # eq. (56), in degrees
+    if kind == TRAJ_PAPER:  # eq. (56), in degrees, times tr[1]
+        g = tr[1]
         if t < 0.0:
             return 0.0, 0.0, 0.0
         if t < 1.0:
-            return 5.0 * t * t * _D2R, 10.0 * t * _D2R, 10.0 * _D2R
+            return 5.0 * t * t * g, 10.0 * t * g, 10.0 * g
         if t < 3.0:
-            return (10.0 * t - 5.0) * _D2R, 10.0 * _D2R, 0.0
+            return (10.0 * t - 5.0) * g, 10.0 * g, 0.0
         if t < 4.0:
-            return (10.0 * (4.0 * t - 0.5 * t * t) - 50.0) * _D2R, 10.0 * (4.0 - t) * _D2R, -10.0 * _D2R
-        return 30.0 * _D2R, 0.0, 0.0
+            return (10.0 * (4.0 * t - 0.5 * t * t) - 50.0) * g, 10.0 * (4.0 - t) * g, -10.0 * g
+        return 30.0 * g, 0.0, 0.0
     if kind == TRAJ_RAMP:
         th0 = tr[1]
         th1 = tr[2]
@@ -58,9 +59,9 @@ def constant(angle: float) -> np.ndarray:
     return np.array([TRAJ_CONSTANT, angle, 0.0, 0.0, 0.0])
 
 
-def paper() -> np.ndarray:
-    """Eq. (56): 0 → 30° with contact at θd(3 s) = 25°."""
-    return np.array([TRAJ_PAPER, 0.0, 0.0, 0.0, 0.0])
+def paper(scale: float = _D2R) -> np.ndarray:
+    """Eq. (56): 0 → 30° with contact at θd(3 s) = 25° (scale: output units per degree)."""
+    return np.array([TRAJ_PAPER, scale, 0.0, 0.0, 0.0])
 
 
 def ramp(start: float, end: float, t_start: float, t_end: float) -> np.ndarray:
@@ -94,9 +95,10 @@ class PaperTrajectory(Frozen):
     """Eq. (56): 5t² (0–1 s), 10t − 5 (1–3 s), 10(4t − t²/2) − 50 (3–4 s), 30° after, in degrees."""
 
     kind: Literal["paper"] = "paper"
+    scale: float = Field(_D2R, gt=0, description="output units per degree (π/180: radians)")
 
     def vector(self) -> np.ndarray:
-        return paper()
+        return paper(self.scale)
 
 
 class RampTrajectory(Frozen):

@@ -17,7 +17,7 @@ import math
 from .._jit import njit
 
 from ..plant.layout import P_BILATERAL, P_C, P_KE, P_L, P_M, P_TAU, P_THE, P_VE
-from ..plant.lumped import contact_stiff_rate, link_contact, link_free
+from ..plant.lumped import contact_matrix_inverse, contact_stiff_rate, link_contact_minv, link_free
 
 F_THT, F_DTHT, F_THC, F_S, F_CONTACT = range(5)
 NF = 5
@@ -27,23 +27,29 @@ FICT_MAX_SUBSTEPS = 64
 
 
 @njit(cache=True)
-def fict_outputs(f, thm, dthm, pn, lam):
-    """(θ̈t^f, θ̇c^f, F̂e, Γ_l^f) for motor angle/rate (θm, θ̇m)."""
+def fict_matrix_inverse(pn, lam):
+    """M⁻¹ of eq. (13) for the nominal link at λ̂."""
+    return contact_matrix_inverse(pn[P_M], pn[P_L], pn[P_C], pn[P_TAU], pn[P_VE], lam)
+
+
+@njit(cache=True, inline="always")
+def fict_outputs(f, thm, dthm, pn, lam, mi):
+    """(θ̈t^f, θ̇c^f, F̂e, Γ_l^f) for motor angle/rate (θm, θ̇m); mi = M⁻¹ at λ̂."""
     m = pn[P_M]
     l = pn[P_L]
     c = pn[P_C]
     tau = pn[P_TAU]
     if f[F_CONTACT] > 0.5:
-        return link_contact(thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], m, l, c, tau,
-                            pn[P_KE], pn[P_VE], pn[P_THE], lam)
+        return link_contact_minv(thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], m, l, c, tau,
+                                 pn[P_KE], pn[P_VE], pn[P_THE], lam, mi[0], mi[1], mi[2], mi[3])
     ddtht, gl = link_free(thm, dthm, f[F_THT], f[F_DTHT], m, l, c, tau)
     dthc = dthm + 0.5 * lam * (3.0 - lam) * (f[F_DTHT] - dthm)
     return ddtht, dthc, 0.0, gl
 
 
-@njit(cache=True)
-def _fict_deriv(f, thm, dthm, pn, lam):
-    ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam)
+@njit(cache=True, inline="always")
+def _fict_deriv(f, thm, dthm, pn, lam, mi):
+    ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam, mi)
     if f[F_CONTACT] > 0.5:
         ds = dthc
     else:
@@ -52,25 +58,25 @@ def _fict_deriv(f, thm, dthm, pn, lam):
 
 
 @njit(cache=True)
-def _fict_rk4(f, thm0, dthm, h, pn, lam, out):
+def _fict_rk4(f, thm0, dthm, h, pn, lam, mi, out):
     """RK4 step of the link-only system with θm(t) = thm0 + dthm·(t − t0)."""
-    a1, b1, c1, d1 = _fict_deriv(f, thm0, dthm, pn, lam)
+    a1, b1, c1, d1 = _fict_deriv(f, thm0, dthm, pn, lam, mi)
     out[F_CONTACT] = f[F_CONTACT]
     out[F_THT] = f[F_THT] + 0.5 * h * a1
     out[F_DTHT] = f[F_DTHT] + 0.5 * h * b1
     out[F_THC] = f[F_THC] + 0.5 * h * c1
     out[F_S] = f[F_S] + 0.5 * h * d1
-    a2, b2, c2, d2 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam)
+    a2, b2, c2, d2 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam, mi)
     out[F_THT] = f[F_THT] + 0.5 * h * a2
     out[F_DTHT] = f[F_DTHT] + 0.5 * h * b2
     out[F_THC] = f[F_THC] + 0.5 * h * c2
     out[F_S] = f[F_S] + 0.5 * h * d2
-    a3, b3, c3, d3 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam)
+    a3, b3, c3, d3 = _fict_deriv(out, thm0 + 0.5 * h * dthm, dthm, pn, lam, mi)
     out[F_THT] = f[F_THT] + h * a3
     out[F_DTHT] = f[F_DTHT] + h * b3
     out[F_THC] = f[F_THC] + h * c3
     out[F_S] = f[F_S] + h * d3
-    a4, b4, c4, d4 = _fict_deriv(out, thm0 + h * dthm, dthm, pn, lam)
+    a4, b4, c4, d4 = _fict_deriv(out, thm0 + h * dthm, dthm, pn, lam, mi)
     out[F_THT] = f[F_THT] + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     out[F_DTHT] = f[F_DTHT] + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
     out[F_THC] = f[F_THC] + h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
@@ -78,12 +84,12 @@ def _fict_rk4(f, thm0, dthm, h, pn, lam, out):
 
 
 @njit(cache=True)
-def _fict_event(f, thm, dthm, pn, lam):
+def _fict_event(f, thm, dthm, pn, lam, mi):
     """> 0 while the current mode holds: the gap (free) or F̂e (unilateral contact)."""
     if f[F_CONTACT] > 0.5:
         if pn[P_BILATERAL] != 0.0:
             return 1.0
-        ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam)
+        ddtht, dthc, fe, gl = fict_outputs(f, thm, dthm, pn, lam, mi)
         return fe
     return pn[P_THE] + f[F_S] - f[F_THC]
 
@@ -107,7 +113,7 @@ def fict_substeps(pn, lam, T):
 
 
 @njit(cache=True)
-def fict_advance(f, thm0, thm1, T, pn, lam, w):
+def fict_advance(f, thm0, thm1, T, pn, lam, mi, w):
     """Advance the fictitious arm over one sample, θm going linearly thm0 → thm1.
 
     Contact start/separation are located by bisection on the step length.
@@ -125,9 +131,9 @@ def fict_advance(f, thm0, thm1, T, pn, lam, w):
             rem = h - done
             t_a = j * h + done
             thm_a = thm0 + dthm * t_a
-            g0 = _fict_event(f, thm_a, dthm, pn, lam)
-            _fict_rk4(f, thm_a, dthm, rem, pn, lam, f1)
-            g1 = _fict_event(f1, thm_a + dthm * rem, dthm, pn, lam)
+            g0 = _fict_event(f, thm_a, dthm, pn, lam, mi)
+            _fict_rk4(f, thm_a, dthm, rem, pn, lam, mi, f1)
+            g1 = _fict_event(f1, thm_a + dthm * rem, dthm, pn, lam, mi)
             if not (g1 <= 0.0 and (g0 > 0.0 or g1 < -1e-10)):
                 for i in range(NF):
                     f[i] = f1[i]
@@ -139,15 +145,15 @@ def fict_advance(f, thm0, thm1, T, pn, lam, w):
                     if hi - lo <= 1e-13:
                         break
                     tm = 0.5 * (lo + hi)
-                    _fict_rk4(f, thm_a, dthm, tm, pn, lam, ft)
-                    if _fict_event(ft, thm_a + dthm * tm, dthm, pn, lam) > 0.0:
+                    _fict_rk4(f, thm_a, dthm, tm, pn, lam, mi, ft)
+                    if _fict_event(ft, thm_a + dthm * tm, dthm, pn, lam, mi) > 0.0:
                         lo = tm
                     else:
                         hi = tm
             else:
                 hi = 0.0
             if hi > 0.0:
-                _fict_rk4(f, thm_a, dthm, hi, pn, lam, ft)
+                _fict_rk4(f, thm_a, dthm, hi, pn, lam, mi, ft)
                 for i in range(NF):
                     f[i] = ft[i]
             _fict_switch(f, thm_a + dthm * hi, pn, lam)

@@ -22,7 +22,12 @@ P_VE = 13  # environment damping v_e [N s/m]
 P_THE = 14  # surface angle θe [rad]
 P_LAM = 15  # contact ratio λ
 P_BILATERAL = 16  # 1 = bilateral (glued) contact
-NP = 17
+# derived (filled by plant_array; never set by hand): M⁻¹ of eq. (13) in contact
+P_MI11 = 17
+P_MI12 = 18
+P_MI21 = 19
+P_MI22 = 20
+NP = 21
 
 PLANT_LUMPED = 0
 PLANT_INTEGRATOR = 1

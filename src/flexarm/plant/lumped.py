@@ -29,23 +29,55 @@ import numpy as np
 from .._jit import njit
 
 from .layout import (
+    P_MI11, P_MI12, P_MI21, P_MI22,
     EV_BREAKAWAY, EV_CONTACT, EV_SEPARATION, EV_STOP, MODE_CONTACT, MODE_SLIP, NEV,
     P_BILATERAL, P_C, P_GC, P_J, P_K, P_KE, P_KIND, P_L, P_LAM, P_M, P_N, P_STICK_LAW,
     P_TAU, P_THE, P_V, P_VE, PLANT_INTEGRATOR, X_DTHM, X_DTHT, X_S, X_THC, X_THM, X_THT,
 )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def free_shape_angle(thm, tht, lam):
     """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
     return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def link_free(thm, dthm, tht, dtht, m, l, c, tau):
     """Free motion, eq. (14): returns (θ̈t, Γ_l) with m l² θ̈t = Γ_l = c(θm − θt) (+ τ-damping)."""
     gl = c * ((thm - tht) + tau * (dthm - dtht))
     return gl / (m * l * l), gl
+
+
+@njit(cache=True, inline="always")
+def contact_matrix_inverse(m, l, c, tau, ve, lam):
+    """M⁻¹ of eq. (13) (with the Kelvin–Voigt term), entries (i11, i12, i21, i22).
+
+    det M = m l² v_e λ³ (λ−1)²(λ−4) < 0 on (0, 1) when τ = 0.
+    """
+    l3 = lam * lam * lam * l
+    m11 = m * l * lam * (3.0 - lam)
+    m12 = 2.0 * ve * l3 + 2.0 * c / l * tau
+    m21 = 2.0 * m * l
+    m22 = (3.0 - lam) * ve * l3
+    det = m11 * m22 - m12 * m21
+    return m22 / det, -m12 / det, -m21 / det, m11 / det
+
+
+@njit(cache=True, inline="always")
+def link_contact_minv(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam,
+                      i11, i12, i21, i22):
+    """:func:`link_contact` with M⁻¹ given (the hot path: no division)."""
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    dc = ke * l3 * (thc - the)
+    n1 = k2 * (thm - thc) + k2 * tau * dthm - 2.0 * dc
+    n2 = k2 * ((thm - tht) + tau * (dthm - dtht)) - (3.0 - lam) * dc
+    ddtht = i11 * n1 + i12 * n2
+    dthc = i21 * n1 + i22 * n2
+    fe = ke * lam * l * (thc - the) + ve * lam * l * dthc  # eq. (4)
+    gl = m * l * l * ddtht + lam * l * fe  # eq. (5)
+    return ddtht, dthc, fe, gl
 
 
 @njit(cache=True)
@@ -54,26 +86,14 @@ def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
 
     Returns (θ̈t, θ̇c, F_e, Γ_l): F_e of eq. (4) (on the environment) and
     Γ_l = m l² θ̈t + λl F_e of eq. (5). Kelvin–Voigt damping replaces every beam
-    deflection δ by δ + τ δ̇.
+    deflection δ by δ + τ δ̇, which adds (2c/l)τ to M₁₂ and (2c/l)τ θ̇m to N₁.
     """
-    l3 = lam * lam * lam * l
-    k2 = 2.0 * c / l
-    m11 = m * l * lam * (3.0 - lam)
-    m12 = 2.0 * ve * l3 + k2 * tau
-    m21 = 2.0 * m * l
-    m22 = (3.0 - lam) * ve * l3
-    dc = ke * l3 * (thc - the)
-    n1 = k2 * (thm - thc) + k2 * tau * dthm - 2.0 * dc
-    n2 = k2 * ((thm - tht) + tau * (dthm - dtht)) - (3.0 - lam) * dc
-    det = m11 * m22 - m12 * m21  # = m l² v_e λ³ (λ−1)²(λ−4) < 0 when τ = 0
-    ddtht = (n1 * m22 - m12 * n2) / det
-    dthc = (m11 * n2 - m21 * n1) / det
-    fe = ke * lam * l * (thc - the) + ve * lam * l * dthc  # eq. (4)
-    gl = m * l * l * ddtht + lam * l * fe  # eq. (5)
-    return ddtht, dthc, fe, gl
+    i11, i12, i21, i22 = contact_matrix_inverse(m, l, c, tau, ve, lam)
+    return link_contact_minv(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam,
+                             i11, i12, i21, i22)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def link_outputs(x, contact, p):
     """(θ̈t, θ̇c, F_e, Γ_l) of the plant's link in its current contact mode."""
     m = p[P_M]
@@ -82,14 +102,15 @@ def link_outputs(x, contact, p):
     tau = p[P_TAU]
     lam = p[P_LAM]
     if contact:
-        return link_contact(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC],
-                            m, l, c, tau, p[P_KE], p[P_VE], p[P_THE], lam)
+        return link_contact_minv(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC],
+                                 m, l, c, tau, p[P_KE], p[P_VE], p[P_THE], lam,
+                                 p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22])
     ddtht, gl = link_free(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], m, l, c, tau)
     dthc = x[X_DTHM] + 0.5 * lam * (3.0 - lam) * (x[X_DTHT] - x[X_DTHM])
     return ddtht, dthc, 0.0, gl
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stick_torque(u, gl, p):
     """Torque the friction must hold for the motor to stay stuck (load side) [N·m].
 
@@ -101,7 +122,7 @@ def stick_torque(u, gl, p):
     return drive - gl
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def motor_accel(u, dthm, gl, slip, p):
     """θ̈m from eq. (18): J n² θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ_l (0 while stuck)."""
     if slip == 0:
@@ -110,7 +131,7 @@ def motor_accel(u, dthm, gl, slip, p):
     return (p[P_K] * n * u - p[P_V] * n * n * dthm - p[P_GC] * slip - gl) / (p[P_J] * n * n)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rhs(x, mode, u, p, dx):
     """ẋ = f(x, mode, u) written into ``dx``."""
     if p[P_KIND] == PLANT_INTEGRATOR:
@@ -262,6 +283,14 @@ def plant_array(plant) -> np.ndarray:
     p[P_THE] = en.surface_angle
     p[P_LAM] = en.contact_ratio
     p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+    return with_derived(p)
+
+
+def with_derived(p: np.ndarray) -> np.ndarray:
+    """Fill the derived slots (M⁻¹ of eq. 13) of a plant vector from its primary ones."""
+    if p[P_KIND] != PLANT_INTEGRATOR:
+        p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22] = contact_matrix_inverse(
+            p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_VE], p[P_LAM])
     return p
 
 

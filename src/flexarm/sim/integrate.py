@@ -93,12 +93,12 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
     x1 = w[6]
     x2 = w[7]
     count = 0
+    event_values(x, mode, u, p, g0)
     for j in range(nsub):
         ta = t0 + j * h
         done = 0.0
         while True:
             rem = h - done
-            event_values(x, mode, u, p, g0)
             rk4_step(x, mode, u, p, rem, x1, w)
             event_values(x1, mode, u, p, g1)
             first = -1
@@ -115,12 +115,15 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
             if first == -1:
                 for i in range(NX):
                     x[i] = x1[i]
+                for i in range(NEV):
+                    g0[i] = g1[i]  # the end of this step starts the next one
                 break
             if tfirst > 0.0:
                 rk4_step(x, mode, u, p, tfirst, x2, w)
                 for i in range(NX):
                     x[i] = x2[i]
             apply_event(first, x, mode, u, p)
+            event_values(x, mode, u, p, g0)
             k = n_ev[0]
             if k < ev_t.shape[0]:
                 ev_t[k] = ta + done + tfirst
