@@ -244,3 +244,24 @@ def preset_table(name: str) -> dict[str, float]:
 def plant_preset(name: str = "paper", *, contact_ratio: float = 0.8, **environment) -> PlantParams:
     """Plant parameters of a named preset (``paper`` or ``table1_si``)."""
     return _plant_from_table(preset_table(name), contact_ratio=contact_ratio, **environment)
+
+
+class SensorParams(Frozen):
+    """Sensing and actuation realism; the default is the paper's ideal measurement.
+
+    Only what a real arm measures is corrupted: the motor angle θm (encoder), its rate
+    and the coupling torque Γ_l (strain gauge at the root). The delay, when on, holds
+    u_k on [t_{k+1}, t_{k+2}) (u = 0 during the first sample).
+    """
+
+    encoder_resolution: float = Field(0.0, ge=0, description="θm quantum [rad] (0: exact)")
+    velocity: Literal["true", "difference"] = Field(
+        "true", description="θ̇m: true rate, or backward difference of the measured angle")
+    torque_noise_std: float = Field(0.0, ge=0, description="white noise on Γ_l, std [N·m]")
+    torque_offset: float = Field(0.0, description="constant offset on Γ_l [N·m]")
+    computation_delay: bool = Field(False, description="one-sample computation delay")
+    seed: int = Field(0, ge=0, description="seed of the torque noise (numpy SeedSequence)")
+
+    @property
+    def ideal(self) -> bool:
+        return self == SensorParams()

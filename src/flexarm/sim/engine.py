@@ -18,7 +18,7 @@ import numpy as np
 
 from ..control.base import CompiledController, CompiledStepper
 from ..errors import ParameterError
-from ..params import InitialState, PlantParams, SimSettings
+from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import (
     EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, NEV, NX, NY, P_USAT, X_DTHM,
     X_DTHT, X_THM, X_THT,
@@ -26,9 +26,14 @@ from ..plant.layout import (
 from ..plant.lumped import fastest_rate, initial_mode, plant_array, update_mode_for_input
 from .integrate import W_ROWS, advance
 from .kernel import (
-    EVENT_TOL, I_CONTACT, I_EV_LOST, I_LAST, I_NEV, I_SLIP, I_STATUS, I_TICK, NINFO, NSIG,
-    SIGNALS, STATUS_COMPLETED, STATUS_DIVERGED, closed_loop, is_diverged, log_row, measure,
-    record_event,
+    EVENT_TOL, I_CONTACT, I_EV_LOST, I_LAST, I_NEV, I_SLIP, I_STATUS, I_TICK, NINFO, NLS, NSIG,
+    NSP, SIGNALS, SP_DELAY, SP_DIFF_VELOCITY, SP_ENCODER, SP_GL_OFFSET, STATUS_COMPLETED,
+    STATUS_DIVERGED, TICK_DIVERGED, TICK_LAST, closed_loop, record_event, tick_apply,
+    tick_observe,
+)
+from .online_metrics import (
+    M_FD, M_LAM, M_LAM_INDEX, M_TC, M_TF, M_TP, M_TRAJ, M_USAT, NMA, NMC, metrics_events,
+    metrics_reset,
 )
 from .result import Event, SimulationResult
 
@@ -65,6 +70,7 @@ def _check_types(plant, settings, initial):
 
 def simulate(plant: PlantParams, controller, settings: SimSettings | None = None, *,
              initial: InitialState | None = None, method: str = "compiled",
+             sensors: SensorParams | None = None, metric_windows: tuple[float, float] = (3.0, 4.5),
              plant_vector: np.ndarray | None = None, checking_rtol: float = 1e-11,
              raise_on_failure: bool = False) -> SimulationResult:
     """Simulate the sampled closed loop plant + controller.
@@ -79,6 +85,11 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         Sample time, duration, sub-steps, divergence bounds.
     initial : InitialState, optional
         Initial plant state (default: at rest at zero).
+    sensors : SensorParams, optional
+        Encoder quantisation, velocity by differencing, coupling-torque noise/offset,
+        one-sample computation delay (default: ideal, as in the paper).
+    metric_windows : (t_c, t_p)
+        Windows of eq. (54) for the metrics accumulated inside the kernel [s].
     method : {"compiled", "python", "checking"}
         Which path integrates the loop (see module docstring).
     plant_vector : ndarray, optional
@@ -91,7 +102,11 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     """
     settings = settings if settings is not None else SimSettings()
     initial = initial if initial is not None else InitialState()
+    sensors = sensors if sensors is not None else SensorParams()
     _check_types(plant, settings, initial)
+    if not isinstance(sensors, SensorParams):
+        raise ParameterError(f"sensors must be a flexarm.params.SensorParams, got "
+                             f"{type(sensors).__name__}")
     if method not in METHODS:
         raise ParameterError(f"method = {method!r}: valid methods are {list(METHODS)}")
     compiled = isinstance(controller, CompiledController)
@@ -115,12 +130,16 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
     info = np.zeros(NINFO, dtype=np.int64)
     x_end = np.zeros(NX)
+    sp, gl_noise = sensor_vectors(sensors, n)
+    mc = metric_config(plant, p, controller, names, settings, metric_windows)
+    ma = np.zeros(NMA)
 
     if method == "compiled":
         cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
         closed_loop(p, x0, controller.kind, cp, cs, T, n, nsub, settings.divergence_angle,
-                    settings.max_events_per_tick, sig, internals, ev_t, ev_code, info, x_end)
+                    settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals, ev_t,
+                    ev_code, True, info, x_end)
     else:
         stepper = controller.stepper(plant, settings) if compiled else controller
         if hasattr(stepper, "reset"):
@@ -131,42 +150,77 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
             advance_fn = CheckingIntegrator(rtol=checking_rtol).advance
         else:
             advance_fn = advance
-        _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sig, internals,
-                     ev_t, ev_code, info, x_end)
+        _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc,
+                     ma, sig, internals, ev_t, ev_code, info, x_end)
 
     return _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings,
-                        controller, method, nsub, raise_on_failure)
+                        controller, method, nsub, raise_on_failure, sensors, ma)
 
 
-def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sig, internals,
-                 ev_t, ev_code, info, x_end):
-    """The kernel's loop, in Python (same convention, same model functions)."""
+def sensor_vectors(sensors: SensorParams, n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's sensor vector and the Γ_l noise sequence (numpy Generator, seeded)."""
+    sp = np.zeros(NSP)
+    sp[SP_ENCODER] = sensors.encoder_resolution
+    sp[SP_DIFF_VELOCITY] = 1.0 if sensors.velocity == "difference" else 0.0
+    sp[SP_GL_OFFSET] = sensors.torque_offset
+    sp[SP_DELAY] = 1.0 if sensors.computation_delay else 0.0
+    if sensors.torque_noise_std > 0.0:
+        rng = np.random.default_rng(np.random.SeedSequence(sensors.seed))
+        noise = rng.normal(0.0, sensors.torque_noise_std, n_ticks + 1)
+    else:
+        noise = np.zeros(0)
+    return sp, noise
+
+
+def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
+    """Config of the in-kernel metrics: windows, F_d, true λ, λ̂ column, θd trajectory."""
+    from ..control.trajectory import ConstantTrajectory
+
+    t_c, t_p = windows
+    mc = np.zeros(NMC)
+    mc[M_TC], mc[M_TP], mc[M_TF] = t_c, t_p, settings.duration
+    mc[M_FD] = float(getattr(controller, "desired_force", 0.0) or 0.0)
+    mc[M_LAM] = plant.environment.contact_ratio
+    mc[M_LAM_INDEX] = names.index("lambda_hat") if "lambda_hat" in names else -1
+    mc[M_USAT] = p[P_USAT]
+    traj = getattr(controller, "trajectory", None) or ConstantTrajectory()
+    mc[M_TRAJ:] = traj.vector()
+    return mc
+
+
+def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc, ma,
+                 sig, internals, ev_t, ev_code, info, x_end):
+    """The kernel's loop in Python: the same per-sample pieces, any controller, any integrator."""
     x = x0.copy()
     mode = np.zeros(2, dtype=np.int64)
     initial_mode(x, p, mode)
     y = np.zeros(NY)
+    ym = np.zeros(NY)
     w = np.zeros((W_ROWS, NX))
     g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
-    usat = p[P_USAT]
+    ls = np.zeros(NLS)
     status, last = STATUS_COMPLETED, n
+    metrics_reset(ma)
     for k in range(n + 1):
-        t = k * T
-        measure(x, mode, p, y)
-        u = float(stepper.step(k, t, y.copy()))
+        tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
+        u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
             internals[k, : len(names)] = np.asarray(getattr(stepper, "internals"))[: len(names)]
-        ua = min(max(u, -usat), usat)
-        if is_diverged(x, u, settings.divergence_angle, T):
+        code, u, ua = tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
+                                 sig, internals[k], mc, ma)
+        if code == TICK_DIVERGED:
             status, last = STATUS_DIVERGED, k - 1
             break
-        log_row(sig[k], t, y, u, ua)
-        if k == n:
+        if code == TICK_LAST:
             break
+        n0 = n_ev[0]
         if update_mode_for_input(x, mode, ua, p):
-            record_event(t, EV_BREAKAWAY, ev_t, ev_code, n_ev)
-        if advance_fn(x, mode, ua, p, t, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
-                      settings.max_events_per_tick):
+            record_event(k * T, EV_BREAKAWAY, ev_t, ev_code, n_ev)
+        rc = advance_fn(x, mode, ua, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
+                        settings.max_events_per_tick)
+        metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
+        if rc:
             status, last = 2, k
             break
     info[:] = (status, last, n_ev[0], n_ev[1], mode[MODE_CONTACT], mode[MODE_SLIP],
@@ -175,7 +229,7 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sig, i
 
 
 def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings, controller,
-                 method, nsub, raise_on_failure):
+                 method, nsub, raise_on_failure, sensors, ma):
     status = _STATUS[int(info[I_STATUS])]
     last = int(info[I_LAST])
     rows = slice(0, last + 1)
@@ -203,7 +257,8 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
     result = SimulationResult(signals=signals, internals=internal, events=events, status=status,
                               message=message, plant=plant, settings=settings,
                               controller=controller, method=method, substeps=nsub,
-                              final_state=x_end.copy(), events_lost=int(info[I_EV_LOST]))
+                              final_state=x_end.copy(), events_lost=int(info[I_EV_LOST]),
+                              sensors=sensors, kernel_metrics=ma.copy())
     if raise_on_failure:
         result.raise_for_status()
     return result

@@ -19,6 +19,7 @@ from ..plant.layout import (
 )
 from ..plant.lumped import initial_mode, link_outputs, update_mode_for_input
 from .integrate import W_ROWS, advance
+from .online_metrics import metrics_events, metrics_reset, metrics_sample
 
 #: Logged signals: (name, unit, long name). Column i of the signal log.
 SIGNALS = (
@@ -119,41 +120,113 @@ def record_event(t, code, ev_t, ev_code, n_ev):
         n_ev[1] += 1
 
 
+# ---- sensing and actuation realism (vector ``sp``); all off by default
+SP_ENCODER = 0  # encoder resolution of θm [rad] (0: exact)
+SP_DIFF_VELOCITY = 1  # 1: θ̇m estimated by differencing the (quantised) angle
+SP_GL_OFFSET = 2  # offset on the coupling-torque measurement [N m]
+SP_DELAY = 3  # 1: one-sample computation delay (u_k applied on [t_{k+1}, t_{k+2}))
+NSP = 4
+
+
 @njit(cache=True)
-def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev,
-                sig, internals, ev_t, ev_code, info, x_end):
+def sense(y, ym, sp, gl_noise, k, thm_prev, T):
+    """Measured signals from true ones: ym = y with θm, θ̇m, Γ_l corrupted as configured."""
+    for i in range(y.shape[0]):
+        ym[i] = y[i]
+    res = sp[SP_ENCODER]
+    if res > 0.0:
+        ym[Y_THM] = res * np.floor(y[Y_THM] / res + 0.5)
+    if sp[SP_DIFF_VELOCITY] != 0.0:
+        ym[Y_DTHM] = (ym[Y_THM] - thm_prev) / T if k > 0 else 0.0
+    noise = gl_noise[k] if gl_noise.shape[0] > k else 0.0
+    ym[Y_GL] = y[Y_GL] + sp[SP_GL_OFFSET] + noise
+
+
+# loop state vector ``ls``: what the sampling loop itself remembers between samples
+LS_THM_PREV, LS_U_PREV = range(2)
+NLS = 2
+TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
+
+
+@njit(cache=True)
+def tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T):
+    """Sample k, first half: true signals y and what the controller measures, ym."""
+    measure(x, mode, p, y)
+    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
+    ls[LS_THM_PREV] = ym[Y_THM]
+
+
+@njit(cache=True)
+def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
+    """Sample k, second half: delay, saturation, divergence check, log, metrics.
+
+    Returns (code, u, ua): TICK_DIVERGED (nothing logged), TICK_LAST or TICK_CONTINUE.
+    """
+    t = k * T
+    if sp[SP_DELAY] != 0.0:
+        u = ls[LS_U_PREV]
+        ls[LS_U_PREV] = u_new
+    else:
+        u = u_new
+    usat = p[P_USAT]
+    ua = min(max(u, -usat), usat)
+    if is_diverged(x, u_new, div_angle, T):
+        return TICK_DIVERGED, u, ua
+    if sig.shape[0] > 0:
+        log_row(sig[k], t, y, u, ua)
+    metrics_sample(ma, mc, k, t, T, y, u, ua, row, k == n_ticks)
+    return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
+
+
+@njit(cache=True)
+def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise,
+                mc, ma, sig, internals, ev_t, ev_code, keep_events, info, x_end):
     """Run a compiled controller against the plant for n_ticks samples.
 
-    Logs rows 0..n_ticks of ``sig`` (columns :data:`SIGNALS`) and ``internals``;
-    events into ev_t/ev_code. ``info`` receives status, last valid row, event
-    counts and the mode at the end (or at failure); ``x_end`` the final (or
-    offending) state.
+    Logs rows 0..n_ticks of ``sig`` (columns :data:`SIGNALS`) and ``internals`` when
+    ``sig`` has rows (an empty ``sig`` logs nothing: batch mode); accumulates the
+    metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim.online_metrics`).
+    Events go to ev_t/ev_code (kept when ``keep_events``, else only folded into the
+    metrics). ``info`` receives status, last valid row, event counts and the mode
+    at the end (or at failure); ``x_end`` the final (or offending) state.
+    ``sp``/``gl_noise``: sensor realism (:data:`NSP`) and the coupling-torque noise
+    sequence (one value per sample, or empty).
     """
     x = x0.copy()
     mode = np.zeros(2, dtype=np.int64)
     initial_mode(x, p, mode)
     y = np.zeros(NY)
+    ym = np.zeros(NY)
     w = np.zeros((W_ROWS, NX))
     g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
-    usat = p[P_USAT]
+    ls = np.zeros(NLS)
+    scratch = np.zeros(internals.shape[1])
+    logging = sig.shape[0] > 0
     status = STATUS_COMPLETED
     last = n_ticks
+    metrics_reset(ma)
     for k in range(n_ticks + 1):
-        t = k * T
-        measure(x, mode, p, y)
-        u = controller_step(kind, k, t, y, cp, cs, internals[k])
-        ua = min(max(u, -usat), usat)
-        if is_diverged(x, u, div_angle, T):
+        tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
+        row = internals[k] if logging else scratch
+        u_new = controller_step(kind, k, k * T, ym, cp, cs, row)
+        code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row,
+                                 mc, ma)
+        if code == TICK_DIVERGED:
             status = STATUS_DIVERGED
             last = k - 1
             break
-        log_row(sig[k], t, y, u, ua)
-        if k == n_ticks:
+        if code == TICK_LAST:
             break
+        n0 = n_ev[0]
         if update_mode_for_input(x, mode, ua, p):
-            record_event(t, EV_BREAKAWAY, ev_t, ev_code, n_ev)
-        if advance(x, mode, ua, p, t, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev, max_ev):
+            record_event(k * T, EV_BREAKAWAY, ev_t, ev_code, n_ev)
+        rc = advance(x, mode, ua, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
+                     max_ev)
+        metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
+        if not keep_events:
+            n_ev[0] = 0
+        if rc:
             status = STATUS_FAILED
             last = k
             break

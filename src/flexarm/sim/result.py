@@ -39,6 +39,9 @@ class SimulationResult:
     substeps: int
     final_state: np.ndarray
     events_lost: int = 0
+    sensors: Any = None
+    #: metrics accumulated inside the kernel (:mod:`flexarm.sim.online_metrics`, A_* slots)
+    kernel_metrics: Any = None
     units: dict[str, str] = field(default_factory=lambda: {n: u for n, u, _ in SIGNALS})
     long_names: dict[str, str] = field(default_factory=lambda: {n: d for n, _, d in SIGNALS})
 

@@ -1,0 +1,155 @@
+"""Batches of closed-loop runs in one compiled, parallel kernel (numba ``prange``).
+
+Each variant is a full run of :func:`flexarm.sim.kernel.closed_loop` — the very
+same code as a single run — without traces: only the in-kernel metrics
+(:mod:`flexarm.sim.online_metrics`), the status and the final state are kept.
+Variants are spread over the cores; a diverged or failed variant is an outcome
+recorded in its row, never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import njit, prange
+from ..errors import ParameterError
+from ..params import InitialState, SensorParams, SimSettings
+from ..plant.layout import NX
+from ..plant.lumped import plant_array
+from .engine import choose_substeps, metric_config, sensor_vectors, state_vector
+from .kernel import I_STATUS, I_TICK, NINFO, NSIG, closed_loop
+from .online_metrics import (
+    A_FFINAL, A_FORCE, A_FREEMAX, A_LAMFINAL, A_NSAT, A_NSEP, A_POS, A_SETTLE, A_TCONTACT,
+    A_U, A_UMAX, M_FD, M_LAM, M_TF, NMA,
+)
+
+#: events kept per variant between samples (only folded into metrics)
+_EV_BUFFER = 4096
+
+
+@njit(cache=True, parallel=True)
+def closed_loop_batch(P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
+                      MC, n_int, MA, INFO, XEND):
+    """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i]."""
+    nvar = P.shape[0]
+    for i in prange(nvar):
+        sig = np.zeros((0, NSIG))
+        internals = np.zeros((0, n_int))
+        ev_t = np.zeros(_EV_BUFFER)
+        ev_code = np.zeros(_EV_BUFFER, dtype=np.int64)
+        cs = CS0[i].copy()
+        closed_loop(P[i], X0[i], kind, CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev,
+                    SP[i], NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, False,
+                    INFO[i], XEND[i])
+
+
+METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
+                "t_contact_s", "n_separations", "force_final_N", "force_error_final_pct",
+                "lambda_hat_final", "lambda_settle_s", "free_tracking_error_max_deg")
+_STATUS = np.array(["completed", "diverged", "failed"])
+
+
+def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
+    """The :class:`flexarm.analysis.metrics.PaperMetrics` numbers from a kernel accumulator."""
+    t_f = mc[M_TF]
+    e_p = math.sqrt(ma[A_POS] * T / t_f)
+    e_f = math.sqrt(ma[A_FORCE] * T / t_f)
+    f_d = mc[M_FD]
+    lam_final = ma[A_LAMFINAL]
+    settled = abs(lam_final - mc[M_LAM]) <= 0.01 if math.isfinite(lam_final) else False
+    return {
+        "e_p_deg": e_p,
+        "e_f_N": e_f,
+        "rmse": e_p + e_f,
+        "rmsv_V": math.sqrt(ma[A_U] * T / t_f),
+        "u_max_V": ma[A_UMAX],
+        "time_saturated_s": ma[A_NSAT] * T,
+        "t_contact_s": ma[A_TCONTACT],
+        "n_separations": int(ma[A_NSEP]),
+        "force_final_N": ma[A_FFINAL],
+        "force_error_final_pct": 100.0 * (ma[A_FFINAL] - f_d) / f_d if f_d else float("nan"),
+        "lambda_hat_final": lam_final,
+        "lambda_settle_s": ma[A_SETTLE] if settled else float("nan"),
+        "free_tracking_error_max_deg": ma[A_FREEMAX],
+    }
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-variant metrics (dict of arrays, :data:`METRIC_NAMES`), status and failure time."""
+
+    metrics: dict[str, np.ndarray]
+    status: np.ndarray
+    failure_time: np.ndarray
+    final_state: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    def row(self, i: int) -> dict:
+        out = {k: v[i].item() for k, v in self.metrics.items()}
+        out["status"] = str(self.status[i])
+        return out
+
+    def to_pandas(self):
+        import pandas as pd
+
+        df = pd.DataFrame(self.metrics)
+        df["status"] = self.status
+        df["failure_time_s"] = self.failure_time
+        return df
+
+
+def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
+                   initials=None, sensors=None, metric_windows=(3.0, 4.5)) -> BatchResult:
+    """Run many variants (lists of equal length, or one controller for all) in parallel.
+
+    All controllers must be compiled controllers of one kind (their vectors may differ:
+    e.g. each with its own nominal model). Returns per-variant metrics and status.
+    """
+    settings = settings if settings is not None else SimSettings()
+    plants = list(plants)
+    nvar = len(plants)
+    if nvar == 0:
+        raise ParameterError("simulate_batch: plants is empty")
+    if not isinstance(controllers, (list, tuple)):
+        controllers = [controllers] * nvar
+    if len(controllers) != nvar:
+        raise ParameterError(f"simulate_batch: {len(controllers)} controllers for {nvar} plants")
+    kinds = {c.kind for c in controllers}
+    if len(kinds) != 1:
+        raise ParameterError(f"simulate_batch: controllers must share one kind, got {kinds}")
+    initials = list(initials) if initials is not None else [InitialState()] * nvar
+    sensors = list(sensors) if sensors is not None else [SensorParams()] * nvar
+    n = settings.n_ticks
+    T = settings.sample_time
+    names = tuple(controllers[0].internal_names)
+    P = np.stack([plant_array(pl) for pl in plants])
+    X0 = np.stack([state_vector(ini) for ini in initials])
+    CP = np.stack([np.asarray(c.parameter_vector(pl, settings), float)
+                   for c, pl in zip(controllers, plants)])
+    CS0 = np.stack([np.asarray(c.initial_state(pl, settings), float)
+                    for c, pl in zip(controllers, plants)])
+    NSUB = np.array([choose_substeps(P[i], settings) for i in range(nvar)], dtype=np.int64)
+    sv = [sensor_vectors(s, n) for s in sensors]
+    SP = np.stack([a for a, _ in sv])
+    width = max(len(b) for _, b in sv)
+    NOISE = np.zeros((nvar, width))
+    for i, (_, b) in enumerate(sv):
+        NOISE[i, : len(b)] = b
+    MC = np.stack([metric_config(pl, P[i], c, names, settings, metric_windows)
+                   for i, (pl, c) in enumerate(zip(plants, controllers))])
+    MA = np.zeros((nvar, NMA))
+    INFO = np.zeros((nvar, NINFO), dtype=np.int64)
+    XEND = np.zeros((nvar, NX))
+    closed_loop_batch(P, X0, next(iter(kinds)), CP, CS0, T, n, NSUB, settings.divergence_angle,
+                      settings.max_events_per_tick, SP, NOISE, MC, max(1, len(names)), MA, INFO,
+                      XEND)
+    rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
+    metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
+    status = _STATUS[INFO[:, I_STATUS]]
+    failure = np.where(INFO[:, I_STATUS] != 0, INFO[:, I_TICK] * T, np.nan)
+    return BatchResult(metrics=metrics, status=status, failure_time=failure, final_state=XEND)
