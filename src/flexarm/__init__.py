@@ -1,6 +1,7 @@
 """flexarm — simulation and control of single-link flexible manipulators touching their environment."""
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
     __version__ = _version("flexarm")

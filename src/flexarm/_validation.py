@@ -10,11 +10,7 @@ from .errors import ParameterError
 
 # Extra advice appended to an error on a given field name.
 _HINTS = {
-    "contact_ratio": (
-        "the lumped intermediate-contact model needs 0 < λ < 1 (det M = m l² v_e λ³(λ−1)²(λ−4) "
-        "vanishes at λ = 1); contact at the tip mass (λ = 1) needs a tip-contact model, "
-        "which this version does not provide yet"
-    ),
+    "contact_ratio": "the contact point λl must lie on the link: 0 < λ ≤ 1",
     "damping": "the contact point is massless, so the surface needs damping v_e > 0",
 }
 

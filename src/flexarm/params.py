@@ -85,7 +85,7 @@ class EnvironmentParams(Frozen):
     stiffness: float = Field(gt=0, description="k_e, surface stiffness [N/m]")
     damping: float = Field(gt=0, description="v_e, surface damping [N·s/m]")
     surface_angle: float = Field(description="θe, rest angle of the surface [rad]")
-    contact_ratio: float = Field(gt=0, lt=1, description="λ, contact point as fraction of l [-]")
+    contact_ratio: float = Field(gt=0, le=1, description="λ, contact point as fraction of l [-]")
     contact_law: Literal["unilateral", "bilateral"] = Field(
         "unilateral", description="unilateral: separates when F_e would be < 0; bilateral: glued"
     )
@@ -96,13 +96,46 @@ class EnvironmentParams(Frozen):
         return self.damping / self.stiffness
 
 
+class BeamModelParams(Frozen):
+    """The distributed-mass Euler–Bernoulli link (used when ``link_model = "beam"``).
+
+    Flexural rigidity EI = c·l/3 comes from :attr:`LinkParams.stiffness`, so both
+    link models share the static stiffness of the tip. Finite elements (cubic
+    Hermite) reduced to the first ``n_modes`` clamped modes.
+    """
+
+    mass_per_length: float = Field(gt=0, description="ρA of the beam [kg/m]")
+    n_elements: int = Field(10, ge=1, le=200, description="finite elements along the link")
+    n_modes: int = Field(3, ge=1, le=20, description="clamped modes kept")
+    modal_damping: float = Field(0.0, ge=0, lt=1, description="ζ of every kept mode [-]")
+
+
 class PlantParams(Frozen):
-    """Block I: actuator, friction, link and environment."""
+    """Block I: actuator, friction, link and environment.
+
+    ``link_model = "lumped"`` (default) is the paper's massless link with a tip mass;
+    it needs 0 < λ < 1. ``"beam"`` is the distributed-mass beam of ``beam``, which also
+    takes contact at the tip (λ = 1).
+    """
 
     motor: MotorParams
     friction: FrictionParams
     link: LinkParams
     environment: EnvironmentParams
+    link_model: Literal["lumped", "beam"] = "lumped"
+    beam: BeamModelParams | None = None
+
+    @model_validator(mode="after")
+    def _model_fits(self):
+        lam = self.environment.contact_ratio
+        if self.link_model == "lumped" and not lam < 1.0:
+            raise ValueError(
+                f"environment.contact_ratio = {lam!r}: the lumped intermediate-contact model "
+                "needs 0 < λ < 1 (det M = m l² v_e λ³(λ−1)²(λ−4) vanishes at λ = 1); for contact "
+                "at the tip use link_model = \"beam\" (the distributed-mass beam plant)")
+        if self.link_model == "beam" and self.beam is None:
+            raise ValueError("link_model = 'beam' needs the beam section (BeamModelParams)")
+        return self
 
 
 class InitialState(Frozen):
@@ -154,6 +187,7 @@ PAPER_TABLE: dict[str, float] = {
     "m": 43.71e-3,  # tip mass
     "c": 2.51,  # rotational stiffness (printed; 3EI/l = 2.503)
     "xi": 0.0458,
+    "rhoA": 1800.0 * math.pi * (2.8e-3) ** 2 / 4.0,  # density × area (diameter 2.8 mm) [kg/m]
     # Table I — motor-gear set
     "J": 6.87e-5,
     "v": 1.041e-3,
@@ -186,7 +220,7 @@ PAPER_TABLE: dict[str, float] = {
 
 #: How each printed number scales from the paper's degree computation to SI (spec §1).
 _PER_DEGREE_POWER: dict[str, int] = {
-    "m": 1, "J": 1, "v": 1, "c": 1, "k_e": 1, "v_e": 1,
+    "m": 1, "J": 1, "v": 1, "c": 1, "k_e": 1, "v_e": 1, "rhoA": 1,
     "eta1": 2, "eta2": 2, "eta3": 2,
     "k_st": -1, "phi": -1,
 }
@@ -209,8 +243,11 @@ def per_degree_to_si(printed: dict[str, float]) -> dict[str, float]:
     return si
 
 
-def _plant_from_table(t: dict[str, float], **environment) -> PlantParams:
+def _plant_from_table(t: dict[str, float], link_model: str = "lumped",
+                      **environment) -> PlantParams:
     return PlantParams(
+        link_model=link_model,
+        beam=BeamModelParams(mass_per_length=t["rhoA"]),
         motor=MotorParams(
             inertia=t["J"], viscous_friction=t["v"], gear_ratio=t["n"],
             torque_constant=t["K"], saturation_voltage=t["u_sat"],
@@ -241,9 +278,11 @@ def preset_table(name: str) -> dict[str, float]:
     raise ParameterError(f"preset = {name!r}: unknown preset; valid presets are {list(PRESETS)}")
 
 
-def plant_preset(name: str = "paper", *, contact_ratio: float = 0.8, **environment) -> PlantParams:
+def plant_preset(name: str = "paper", *, contact_ratio: float = 0.8, link_model: str = "lumped",
+                 **environment) -> PlantParams:
     """Plant parameters of a named preset (``paper`` or ``table1_si``)."""
-    return _plant_from_table(preset_table(name), contact_ratio=contact_ratio, **environment)
+    return _plant_from_table(preset_table(name), link_model=link_model,
+                             contact_ratio=contact_ratio, **environment)
 
 
 class SensorParams(Frozen):

@@ -139,7 +139,7 @@ def test_one_controller_step_from_a_known_state(observer):
             PLANT.motor.inertia * 2500 + PLANT.link.tip_mass * 0.98**2))
         d_next = before[A.S_DHAT]
     assert u == pytest.approx(u_ref, rel=1e-12)
-    internals = dict(zip(A.INTERNALS, stepper.internals))
+    internals = dict(zip(A.INTERNALS, stepper.internals, strict=False))
     assert internals["sigma"] == pytest.approx(sigma, rel=1e-12)
     assert cs[A.S_DHAT] == pytest.approx(d_next, rel=1e-12)
     assert cs[A.S_KP] == pytest.approx(kp_next, rel=1e-12)

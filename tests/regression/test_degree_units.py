@@ -17,8 +17,14 @@ from flexarm.analysis.metrics import paper_metrics
 from flexarm.control.apidsmc import APIDSMC
 from flexarm.control.trajectory import PaperTrajectory
 from flexarm.params import (
-    PAPER_TABLE, EnvironmentParams, FrictionParams, LinkParams, MotorParams, PlantParams,
-    SimSettings, plant_preset,
+    PAPER_TABLE,
+    EnvironmentParams,
+    FrictionParams,
+    LinkParams,
+    MotorParams,
+    PlantParams,
+    SimSettings,
+    plant_preset,
 )
 from flexarm.sim.engine import simulate
 

@@ -21,20 +21,47 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from .._jit import njit
 from pydantic import Field, model_validator
 
+from .._jit import njit
 from .._validation import Frozen
 from ..estimation.fictitious_arm import (
-    F_CONTACT, F_DTHT, F_THC, F_THT, NF, fict_advance, fict_matrix_inverse, fict_outputs,
+    F_CONTACT,
+    F_DTHT,
+    F_THC,
+    F_THT,
+    NF,
+    fict_advance,
+    fict_matrix_inverse,
+    fict_outputs,
     update_contact_ratio,
 )
 from ..params import PlantParams, preset_table
-from ..plant.layout import NP, P_J, P_K, P_KE, P_L, P_M, P_N, P_THE, P_USAT, P_V, Y_DTHM, Y_FE, Y_GL, Y_THM
+from ..plant.layout import (
+    NP,
+    P_J,
+    P_K,
+    P_KE,
+    P_L,
+    P_M,
+    P_N,
+    P_THE,
+    P_USAT,
+    P_V,
+    Y_DTHM,
+    Y_FE,
+    Y_GL,
+    Y_THM,
+)
 from ..plant.lumped import plant_array
 from .base import CompiledController
+from .impedance import (
+    check_target_stiffness,
+    impedance_accel,
+    impedance_advance,
+    target_stiffness,
+)
 from .kinds import CTRL_APIDSMC
-from .impedance import check_target_stiffness, impedance_advance, impedance_accel, target_stiffness
 from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
 
 # ---- parameter vector layout: nominal plant vector, then these
@@ -272,7 +299,7 @@ class APIDSMC(Frozen, CompiledController):
         return np.zeros(NCS)
 
     @classmethod
-    def paper(cls, nominal: PlantParams, **overrides) -> "APIDSMC":
+    def paper(cls, nominal: PlantParams, **overrides) -> APIDSMC:
         """Table II through the per-degree rule (the defaults), with overrides."""
         return cls(nominal=nominal, **overrides)
 

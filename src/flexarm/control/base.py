@@ -36,7 +36,7 @@ class CompiledController:
     def initial_state(self, plant, settings) -> np.ndarray:
         return np.zeros(1)
 
-    def stepper(self, plant, settings) -> "CompiledStepper":
+    def stepper(self, plant, settings) -> CompiledStepper:
         return CompiledStepper(self, plant, settings)
 
 

@@ -9,7 +9,6 @@ for its logged internals. It returns the commanded voltage (before saturation).
 from __future__ import annotations
 
 from .._jit import njit
-
 from ..plant.layout import Y_DTHM, Y_THM
 from .trajectory import NTRAJ, trajectory
 

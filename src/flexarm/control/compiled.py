@@ -8,7 +8,6 @@ package through the Python loop (see :mod:`flexarm.control.base`).
 from __future__ import annotations
 
 from .._jit import njit
-
 from .apidsmc import apidsmc_step
 from .basic import hold_step, pd_step, tick_step
 from .kinds import CTRL_APIDSMC, CTRL_PD, CTRL_TICK

@@ -8,7 +8,6 @@ k_p from eq. (23), k_d = k_p/3 and k_m = k_p/100 (Table II).
 from __future__ import annotations
 
 from .._jit import njit
-
 from ..errors import ParameterError
 
 

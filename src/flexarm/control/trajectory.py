@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from .._jit import njit
 
 NTRAJ = 5
@@ -74,11 +75,11 @@ def ramp(start: float, end: float, t_start: float, t_end: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- specs
-from typing import Literal  # noqa: E402
+from typing import Literal
 
-from pydantic import Field, model_validator  # noqa: E402
+from pydantic import Field, model_validator
 
-from .._validation import Frozen  # noqa: E402
+from .._validation import Frozen
 
 
 class ConstantTrajectory(Frozen):

@@ -15,9 +15,14 @@ from __future__ import annotations
 import math
 
 from .._jit import njit
-
 from ..plant.layout import P_BILATERAL, P_C, P_KE, P_L, P_M, P_TAU, P_THE, P_VE
-from ..plant.lumped import contact_matrix_inverse, contact_stiff_rate, link_contact_minv, link_free
+from ..plant.lumped import (
+    contact_matrix_inverse,
+    contact_stiff_rate,
+    free_contact_rate,
+    link_contact_minv,
+    link_free,
+)
 
 F_THT, F_DTHT, F_THC, F_S, F_CONTACT = range(5)
 NF = 5
@@ -43,8 +48,7 @@ def fict_outputs(f, thm, dthm, pn, lam, mi):
         return link_contact_minv(thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], m, l, c, tau,
                                  pn[P_KE], pn[P_VE], pn[P_THE], lam, mi[0], mi[1], mi[2], mi[3])
     ddtht, gl = link_free(thm, dthm, f[F_THT], f[F_DTHT], m, l, c, tau)
-    dthc = dthm + 0.5 * lam * (3.0 - lam) * (f[F_DTHT] - dthm)
-    return ddtht, dthc, 0.0, gl
+    return ddtht, free_contact_rate(thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], lam, tau), 0.0, gl
 
 
 @njit(cache=True, inline="always")
@@ -98,7 +102,8 @@ def _fict_event(f, thm, dthm, pn, lam, mi):
 def _fict_switch(f, thm, pn, lam):
     if f[F_CONTACT] > 0.5:
         f[F_CONTACT] = 0.0
-        f[F_THC] = thm + 0.5 * lam * (3.0 - lam) * (f[F_THT] - thm)
+        if pn[P_TAU] == 0.0:
+            f[F_THC] = thm + 0.5 * lam * (3.0 - lam) * (f[F_THT] - thm)
         f[F_S] = f[F_THC] - pn[P_THE]
     else:
         f[F_CONTACT] = 1.0

@@ -52,17 +52,17 @@ from ..errors import ParameterError
 __all__ = [
     "BeamProperties",
     "assemble",
-    "damping_matrix",
-    "modal_frequencies",
-    "frequency_equation",
+    "cantilever_deflection",
     "closed_form_beta_l",
     "closed_form_frequencies",
-    "static_displacement",
-    "static_deflection",
-    "cantilever_deflection",
-    "rigid_body_coupling",
+    "damping_matrix",
     "energy",
+    "frequency_equation",
+    "modal_frequencies",
+    "rigid_body_coupling",
     "shape_functions",
+    "static_deflection",
+    "static_displacement",
 ]
 
 
@@ -161,7 +161,7 @@ class BeamProperties:
         *,
         tip_inertia: float = 0.0,
         stiffness_damping: float = 0.0,
-    ) -> "BeamProperties":
+    ) -> BeamProperties:
         """Solid round rod: I = π d⁴/64, A = π d²/4, EI = E I, ρA = density·A.
 
         Parameters
@@ -231,7 +231,7 @@ class BeamProperties:
         """Node positions x_j = j l/n, j = 0 … n (node 0 is clamped) [m]."""
         return np.linspace(0.0, self.length, self.n_elements + 1)
 
-    def replace(self, **changes) -> "BeamProperties":
+    def replace(self, **changes) -> BeamProperties:
         """A validated copy with some fields changed."""
         data = {f: getattr(self, f) for f in self.__dataclass_fields__}
         for key in changes:

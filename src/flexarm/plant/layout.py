@@ -5,7 +5,7 @@ the single place that says which slot holds what.
 """
 
 # ---- plant parameter vector p (float64)
-P_KIND = 0  # 0 = lumped flexible link, 1 = integrator test plant (ẋ = u)
+P_KIND = 0  # 0 = lumped flexible link, 1 = integrator test plant (ẋ = u), 2 = beam
 P_J = 1  # motor-side inertia J [kg m²]
 P_V = 2  # motor-side viscous friction v [N m s/rad]
 P_N = 3  # gear ratio n
@@ -31,6 +31,7 @@ NP = 21
 
 PLANT_LUMPED = 0
 PLANT_INTEGRATOR = 1
+PLANT_BEAM = 2  # distributed-mass beam: plant/beam_plant.py (own state layout and p tail)
 
 # ---- plant state vector x (float64)
 X_THM = 0  # θm, motor (load-side) angle [rad]

@@ -26,13 +26,43 @@ Signs: angles grow towards the surface; F_e > 0 presses on it.
 from __future__ import annotations
 
 import numpy as np
-from .._jit import njit
 
+from .._jit import njit
 from .layout import (
-    P_MI11, P_MI12, P_MI21, P_MI22,
-    EV_BREAKAWAY, EV_CONTACT, EV_SEPARATION, EV_STOP, MODE_CONTACT, MODE_SLIP, NEV,
-    P_BILATERAL, P_C, P_GC, P_J, P_K, P_KE, P_KIND, P_L, P_LAM, P_M, P_N, P_STICK_LAW,
-    P_TAU, P_THE, P_V, P_VE, PLANT_INTEGRATOR, X_DTHM, X_DTHT, X_S, X_THC, X_THM, X_THT,
+    EV_BREAKAWAY,
+    EV_CONTACT,
+    EV_SEPARATION,
+    EV_STOP,
+    MODE_CONTACT,
+    MODE_SLIP,
+    NEV,
+    P_BILATERAL,
+    P_C,
+    P_GC,
+    P_J,
+    P_K,
+    P_KE,
+    P_KIND,
+    P_L,
+    P_LAM,
+    P_M,
+    P_MI11,
+    P_MI12,
+    P_MI21,
+    P_MI22,
+    P_N,
+    P_STICK_LAW,
+    P_TAU,
+    P_THE,
+    P_V,
+    P_VE,
+    PLANT_INTEGRATOR,
+    X_DTHM,
+    X_DTHT,
+    X_S,
+    X_THC,
+    X_THM,
+    X_THT,
 )
 
 
@@ -40,6 +70,20 @@ from .layout import (
 def free_shape_angle(thm, tht, lam):
     """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
     return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
+
+
+@njit(cache=True, inline="always")
+def free_contact_rate(thm, dthm, tht, dtht, thc, lam, tau):
+    """θ̇c of the unloaded point λl in free motion.
+
+    Without beam damping θc is the static shape (z = 0, z = θc − shape). With
+    Kelvin–Voigt damping eqs. (9), (11) at F_e = 0 give z + τ ż = 0: a deflection
+    left at separation relaxes with time constant τ instead of vanishing at once.
+    """
+    shape_rate = dthm + 0.5 * lam * (3.0 - lam) * (dtht - dthm)
+    if tau > 0.0:
+        return shape_rate - (thc - free_shape_angle(thm, tht, lam)) / tau
+    return shape_rate
 
 
 @njit(cache=True, inline="always")
@@ -106,20 +150,36 @@ def link_outputs(x, contact, p):
                                  m, l, c, tau, p[P_KE], p[P_VE], p[P_THE], lam,
                                  p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22])
     ddtht, gl = link_free(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], m, l, c, tau)
-    dthc = x[X_DTHM] + 0.5 * lam * (3.0 - lam) * (x[X_DTHT] - x[X_DTHM])
-    return ddtht, dthc, 0.0, gl
+    return ddtht, free_contact_rate(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC], lam,
+                                    tau), 0.0, gl
 
 
 @njit(cache=True, inline="always")
-def stick_torque(u, gl, p):
-    """Torque the friction must hold for the motor to stay stuck (load side) [N·m].
+def _sign(v):
+    return 1 if v >= 0.0 else -1
 
-    Karnopp: K n u − Γ_l; eq. (19) literal variant: K n u (ignores Γ_l).
+
+@njit(cache=True, inline="always")
+def stick_margin(u, gl, p):
+    """Torque the friction must hold for the motor to stay stuck (load side) [N·m], ≥ 0.
+
+    Karnopp: |K n u − Γ_l|. Eq. (19) literal variant: the paper's test on |K n u| alone,
+    and, as no law can start the motor against its net torque, also |K n u − Γ_l|:
+    the motor breaks away only when both exceed Γ_c (spec §2, friction).
     """
     drive = p[P_K] * p[P_N] * u
+    net = abs(drive - gl)
     if p[P_STICK_LAW] == 1.0:
-        return drive
-    return drive - gl
+        return min(abs(drive), net)
+    return net
+
+
+@njit(cache=True, inline="always")
+def slip_direction(u, gl, p):
+    """Mode a motor at rest takes: 0 (stuck) or the sign of its net torque K n u − Γ_l."""
+    if stick_margin(u, gl, p) <= p[P_GC]:
+        return 0
+    return _sign(p[P_K] * p[P_N] * u - gl)
 
 
 @njit(cache=True, inline="always")
@@ -176,12 +236,7 @@ def event_values(x, mode, u, p, g):
         if mode[MODE_SLIP] != 0:
             g[EV_STOP] = mode[MODE_SLIP] * x[X_DTHM]
         else:
-            g[EV_BREAKAWAY] = p[P_GC] - abs(stick_torque(u, gl, p))
-
-
-@njit(cache=True)
-def _sign(v):
-    return 1 if v >= 0.0 else -1
+            g[EV_BREAKAWAY] = p[P_GC] - stick_margin(u, gl, p)
 
 
 @njit(cache=True)
@@ -192,16 +247,17 @@ def apply_event(ev, x, mode, u, p):
         x[X_S] = x[X_THC] - p[P_THE]
     elif ev == EV_SEPARATION:
         mode[MODE_CONTACT] = 0
-        x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
+        if p[P_TAU] == 0.0:  # F_e = 0 puts θc on the static shape (up to round-off)
+            x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
         x[X_S] = x[X_THC] - p[P_THE]  # the surface starts relaxing from the contact point
     elif ev == EV_STOP:
         x[X_DTHM] = 0.0
         ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-        hold = stick_torque(u, gl, p)
-        mode[MODE_SLIP] = 0 if abs(hold) <= p[P_GC] else _sign(hold)
+        mode[MODE_SLIP] = slip_direction(u, gl, p)
     elif ev == EV_BREAKAWAY:
         ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-        mode[MODE_SLIP] = _sign(stick_torque(u, gl, p))
+        # at the crossing the margin equals Γ_c; the net torque gives the direction
+        mode[MODE_SLIP] = _sign(p[P_K] * p[P_N] * u - gl)
 
 
 @njit(cache=True)
@@ -216,9 +272,9 @@ def update_mode_for_input(x, mode, u, p):
         mode[MODE_SLIP] = 1  # no friction: the sign is irrelevant, never stuck
         return True
     ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-    hold = stick_torque(u, gl, p)
-    if abs(hold) > p[P_GC]:
-        mode[MODE_SLIP] = _sign(hold)
+    slip = slip_direction(u, gl, p)
+    if slip != 0:
+        mode[MODE_SLIP] = slip
         return True
     return False
 
@@ -292,31 +348,6 @@ def with_derived(p: np.ndarray) -> np.ndarray:
         p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22] = contact_matrix_inverse(
             p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_VE], p[P_LAM])
     return p
-
-
-def fastest_rate(p: np.ndarray) -> float:
-    """|fastest eigenvalue| of the linearised plant in both modes [1/s] (chooses sub-steps)."""
-    from .layout import NX
-
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        return 0.0
-    rate = 0.0
-    x0 = np.zeros(NX)
-    for contact in (0, 1):
-        mode = np.array([contact, 1], dtype=np.int64)
-        a = np.zeros((NX, NX))
-        f0 = np.zeros(NX)
-        x = x0.copy()
-        x[X_THC] = p[P_THE]
-        rhs(x, mode, 0.0, p, f0)
-        for j in range(NX):
-            xj = x.copy()
-            xj[j] += 1e-7
-            fj = np.zeros(NX)
-            rhs(xj, mode, 0.0, p, fj)
-            a[:, j] = (fj - f0) / 1e-7
-        rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
-    return rate
 
 
 @njit(cache=True)

@@ -17,13 +17,25 @@ import numpy as np
 from .._jit import njit, prange
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
-from ..plant.layout import NX
-from ..plant.lumped import plant_array
-from .engine import choose_substeps, metric_config, sensor_vectors, state_vector
+from ..plant.model import initial_state, plant_vector
+from .engine import choose_substeps, metric_config, sensor_vectors
 from .kernel import I_STATUS, I_TICK, NINFO, NSIG, closed_loop
 from .online_metrics import (
-    A_FFINAL, A_FORCE, A_FREEMAX, A_LAMFINAL, A_NSAT, A_NSEP, A_POS, A_SETTLE, A_TCONTACT,
-    A_U, A_UMAX, M_FD, M_LAM, M_TF, NMA,
+    A_FFINAL,
+    A_FORCE,
+    A_FREEMAX,
+    A_LAMFINAL,
+    A_NSAT,
+    A_NSEP,
+    A_POS,
+    A_SETTLE,
+    A_TCONTACT,
+    A_U,
+    A_UMAX,
+    M_FD,
+    M_LAM,
+    M_TF,
+    NMA,
 )
 
 #: events kept per variant between samples (only folded into metrics)
@@ -127,12 +139,12 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     n = settings.n_ticks
     T = settings.sample_time
     names = tuple(controllers[0].internal_names)
-    P = np.stack([plant_array(pl) for pl in plants])
-    X0 = np.stack([state_vector(ini) for ini in initials])
+    P = np.stack([plant_vector(pl) for pl in plants])
+    X0 = np.stack([initial_state(P[i], ini) for i, ini in enumerate(initials)])
     CP = np.stack([np.asarray(c.parameter_vector(pl, settings), float)
-                   for c, pl in zip(controllers, plants)])
+                   for c, pl in zip(controllers, plants, strict=False)])
     CS0 = np.stack([np.asarray(c.initial_state(pl, settings), float)
-                    for c, pl in zip(controllers, plants)])
+                    for c, pl in zip(controllers, plants, strict=False)])
     NSUB = np.array([choose_substeps(P[i], settings) for i in range(nvar)], dtype=np.int64)
     sv = [sensor_vectors(s, n) for s in sensors]
     SP = np.stack([a for a, _ in sv])
@@ -141,10 +153,10 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     for i, (_, b) in enumerate(sv):
         NOISE[i, : len(b)] = b
     MC = np.stack([metric_config(pl, P[i], c, names, settings, metric_windows)
-                   for i, (pl, c) in enumerate(zip(plants, controllers))])
+                   for i, (pl, c) in enumerate(zip(plants, controllers, strict=False))])
     MA = np.zeros((nvar, NMA))
     INFO = np.zeros((nvar, NINFO), dtype=np.int64)
-    XEND = np.zeros((nvar, NX))
+    XEND = np.zeros_like(X0)
     closed_loop_batch(P, X0, next(iter(kinds)), CP, CS0, T, n, NSUB, settings.divergence_angle,
                       settings.max_events_per_tick, SP, NOISE, MC, max(1, len(names)), MA, INFO,
                       XEND)

@@ -2,7 +2,7 @@
 
 Between samples the plant is integrated by :func:`scipy.integrate.solve_ivp`
 (DOP853, tight tolerances) with the event functions of
-:func:`flexarm.plant.lumped.event_values` as terminal events (direction −1),
+:func:`flexarm.plant.model.event_values` as terminal events (direction −1),
 restarting after each mode switch. It is slow (one ``solve_ivp`` call per sample
 and per event) and exists to validate the compiled path.
 """
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..plant.layout import NEV, NX
-from ..plant.lumped import apply_event, event_values, rhs
+from ..plant.layout import NEV
+from ..plant.model import apply_event, event_values, rhs
 
 
 class CheckingIntegrator:
@@ -29,7 +29,7 @@ class CheckingIntegrator:
         t = t0
         count = 0
         gbuf = np.zeros(NEV)
-        dx = np.zeros(NX)
+        dx = np.zeros(x.shape[0])
 
         def fun(_t, y):
             rhs(y, mode, u, p, dx)

@@ -16,23 +16,66 @@ import math
 
 import numpy as np
 
-from ..control.base import CompiledController, CompiledStepper
+from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import (
-    EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, NEV, NX, NY, P_USAT, X_DTHM,
-    X_DTHT, X_THM, X_THT,
+    EV_BREAKAWAY,
+    EVENT_NAMES,
+    MODE_CONTACT,
+    MODE_SLIP,
+    NEV,
+    NY,
+    P_USAT,
 )
-from ..plant.lumped import fastest_rate, initial_mode, plant_array, update_mode_for_input
+from ..plant.model import (
+    fastest_rate,
+    initial_mode,
+    initial_state,
+    update_mode_for_input,
+    with_derived,
+)
+from ..plant.model import plant_vector as plant_vector_of
 from .integrate import W_ROWS, advance
 from .kernel import (
-    EVENT_TOL, I_CONTACT, I_EV_LOST, I_LAST, I_NEV, I_SLIP, I_STATUS, I_TICK, NINFO, NLS, NSIG,
-    NSP, SIGNALS, SP_DELAY, SP_DIFF_VELOCITY, SP_ENCODER, SP_GL_OFFSET, STATUS_COMPLETED,
-    STATUS_DIVERGED, TICK_DIVERGED, TICK_LAST, closed_loop, record_event, tick_apply,
+    EVENT_TOL,
+    I_CONTACT,
+    I_EV_LOST,
+    I_LAST,
+    I_NEV,
+    I_SLIP,
+    I_STATUS,
+    I_TICK,
+    NINFO,
+    NLS,
+    NSIG,
+    NSP,
+    SIGNALS,
+    SP_DELAY,
+    SP_DIFF_VELOCITY,
+    SP_ENCODER,
+    SP_GL_OFFSET,
+    STATUS_COMPLETED,
+    STATUS_DIVERGED,
+    TICK_DIVERGED,
+    TICK_LAST,
+    closed_loop,
+    record_event,
+    tick_apply,
     tick_observe,
 )
 from .online_metrics import (
-    M_FD, M_LAM, M_LAM_INDEX, M_TC, M_TF, M_TP, M_TRAJ, M_USAT, NMA, NMC, metrics_events,
+    M_FD,
+    M_LAM,
+    M_LAM_INDEX,
+    M_TC,
+    M_TF,
+    M_TP,
+    M_TRAJ,
+    M_USAT,
+    NMA,
+    NMC,
+    metrics_events,
     metrics_reset,
 )
 from .result import Event, SimulationResult
@@ -41,15 +84,6 @@ METHODS = ("compiled", "python", "checking")
 _STATUS = {0: "completed", 1: "diverged", 2: "failed"}
 #: capacity of the event log (events beyond it are counted, not stored)
 MAX_EVENTS = 100_000
-
-
-def state_vector(initial: InitialState) -> np.ndarray:
-    x = np.zeros(NX)
-    x[X_THM] = initial.motor_angle
-    x[X_DTHM] = initial.motor_rate
-    x[X_THT] = initial.tip_angle
-    x[X_DTHT] = initial.tip_rate
-    return x
 
 
 def choose_substeps(p: np.ndarray, settings: SimSettings) -> int:
@@ -94,7 +128,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         Which path integrates the loop (see module docstring).
     plant_vector : ndarray, optional
         Advanced: a prepared kernel parameter vector (e.g. a test plant) used instead of
-        ``plant``'s own.
+        ``plant``'s own; its derived slots are recomputed from the primary ones.
     checking_rtol : float
         Relative tolerance of ``solve_ivp`` on the checking path.
     raise_on_failure : bool
@@ -118,8 +152,8 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     if not compiled and not callable(getattr(controller, "step", None)):
         raise ParameterError(f"controller {type(controller).__name__} has no step(k, t, y) method")
 
-    p = plant_array(plant) if plant_vector is None else np.asarray(plant_vector, dtype=float)
-    x0 = state_vector(initial)
+    p = plant_vector_of(plant) if plant_vector is None else with_derived(plant_vector)
+    x0 = initial_state(p, initial)
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
     T = settings.sample_time
@@ -129,7 +163,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     ev_t = np.zeros(MAX_EVENTS)
     ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
     info = np.zeros(NINFO, dtype=np.int64)
-    x_end = np.zeros(NX)
+    x_end = np.zeros(x0.shape[0])
     sp, gl_noise = sensor_vectors(sensors, n)
     mc = metric_config(plant, p, controller, names, settings, metric_windows)
     ma = np.zeros(NMA)
@@ -196,7 +230,7 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     initial_mode(x, p, mode)
     y = np.zeros(NY)
     ym = np.zeros(NY)
-    w = np.zeros((W_ROWS, NX))
+    w = np.zeros((W_ROWS, x.shape[0]))
     g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
     ls = np.zeros(NLS)
@@ -206,7 +240,7 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
         tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
         u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
-            internals[k, : len(names)] = np.asarray(getattr(stepper, "internals"))[: len(names)]
+            internals[k, : len(names)] = np.asarray(stepper.internals)[: len(names)]
         code, u, ua = tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
                                  sig, internals[k], mc, ma)
         if code == TICK_DIVERGED:
@@ -245,7 +279,7 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
         mode = ("contact" if info[I_CONTACT] else "free") + ", " + {
             0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[I_SLIP])]
         values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
-            ("θm", "θ̇m", "θt", "θ̇t", "θc", "s"), x_end))
+            ("θm", "θ̇m", "θt", "θ̇t", "θc", "s"), x_end, strict=False))
         if status == "diverged":
             message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
                        f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "

@@ -1,6 +1,6 @@
 """Fixed-step RK4 between samples with located mode changes (compiled).
 
-Within each sub-step the event functions of :func:`flexarm.plant.lumped.event_values`
+Within each sub-step the event functions of :func:`flexarm.plant.model.event_values`
 are watched; a sign change is located by the Illinois method on the RK4 step
 length itself (every trial is a fresh RK4 step from the sub-step start), so the
 state at the event is the integrator's own state there, not an interpolation.
@@ -9,9 +9,8 @@ state at the event is the integrator's own state there, not an interpolation.
 from __future__ import annotations
 
 from .._jit import njit
-
-from ..plant.layout import NEV, NX
-from ..plant.lumped import apply_event, event_values, rhs
+from ..plant.layout import NEV
+from ..plant.model import apply_event, event_values, rhs
 
 #: Event location stops when the bracket is shorter than this [s].
 EVENT_TIME_TOL = 1e-13
@@ -93,6 +92,7 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
     x1 = w[6]
     x2 = w[7]
     count = 0
+    nx = x.shape[0]
     event_values(x, mode, u, p, g0)
     for j in range(nsub):
         ta = t0 + j * h
@@ -113,14 +113,14 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
                         first = i
                         tfirst = tau
             if first == -1:
-                for i in range(NX):
+                for i in range(nx):
                     x[i] = x1[i]
                 for i in range(NEV):
                     g0[i] = g1[i]  # the end of this step starts the next one
                 break
             if tfirst > 0.0:
                 rk4_step(x, mode, u, p, tfirst, x2, w)
-                for i in range(NX):
+                for i in range(nx):
                     x[i] = x2[i]
             apply_event(first, x, mode, u, p)
             event_values(x, mode, u, p, g0)

@@ -9,15 +9,28 @@ u_k is held on [t_k, t_{k+1}). Row k of the log holds x(t_k) with u_k.
 from __future__ import annotations
 
 import numpy as np
-from .._jit import njit
 
+from .._jit import njit
 from ..control.compiled import controller_step
 from ..plant.layout import (
-    EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NEV, NX, NY, P_KIND, P_USAT, PLANT_INTEGRATOR,
-    X_DTHM, X_DTHT, X_S, X_THC, X_THM, X_THT, Y_CONTACT, Y_DTHC, Y_DTHM, Y_DTHT, Y_FE, Y_GL,
-    Y_SLIP, Y_THC, Y_THM, Y_THT,
+    EV_BREAKAWAY,
+    MODE_CONTACT,
+    MODE_SLIP,
+    NEV,
+    NY,
+    P_USAT,
+    Y_CONTACT,
+    Y_DTHC,
+    Y_DTHM,
+    Y_DTHT,
+    Y_FE,
+    Y_GL,
+    Y_SLIP,
+    Y_THC,
+    Y_THM,
+    Y_THT,
 )
-from ..plant.lumped import initial_mode, link_outputs, update_mode_for_input
+from ..plant.model import initial_mode, outputs, update_mode_for_input
 from .integrate import W_ROWS, advance
 from .online_metrics import metrics_events, metrics_reset, metrics_sample
 
@@ -57,22 +70,7 @@ EVENT_TOL = np.array([1e-10, 1e-9, 1e-10, 1e-9])
 @njit(cache=True)
 def measure(x, mode, p, y):
     """True plant signals at a sample instant, into the measurement vector y."""
-    y[Y_THM] = x[X_THM]
-    y[Y_DTHM] = x[X_DTHM]
-    y[Y_THT] = x[X_THT]
-    y[Y_DTHT] = x[X_DTHT]
-    y[Y_THC] = x[X_THC]
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        y[Y_DTHC] = 0.0
-        y[Y_FE] = 0.0
-        y[Y_GL] = 0.0
-    else:
-        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-        y[Y_DTHC] = dthc
-        y[Y_FE] = fe
-        y[Y_GL] = gl
-    y[Y_CONTACT] = mode[MODE_CONTACT]
-    y[Y_SLIP] = mode[MODE_SLIP]
+    outputs(x, mode, p, y)
 
 
 @njit(cache=True)
@@ -93,18 +91,18 @@ def log_row(row, t, y, u, ua):
 
 
 @njit(cache=True)
-def is_diverged(x, u, div_angle, T):
-    """Non-finite values, or angles/rates beyond the declared bounds."""
+def is_diverged(x, y, u, div_angle, T):
+    """Non-finite state or input, or angles/rates (in y) beyond the declared bounds."""
     if not np.isfinite(u):
         return True
-    for i in range(NX):
+    for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
             return True
-    for i in (X_THM, X_THT, X_THC, X_S):
-        if abs(x[i]) > div_angle:
+    for i in (Y_THM, Y_THT, Y_THC):
+        if abs(y[i]) > div_angle:
             return True
-    for i in (X_DTHM, X_DTHT):
-        if abs(x[i]) * T > div_angle:
+    for i in (Y_DTHM, Y_DTHT):
+        if abs(y[i]) * T > div_angle:
             return True
     return False
 
@@ -170,7 +168,7 @@ def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, m
         u = u_new
     usat = p[P_USAT]
     ua = min(max(u, -usat), usat)
-    if is_diverged(x, u_new, div_angle, T):
+    if is_diverged(x, y, u_new, div_angle, T):
         return TICK_DIVERGED, u, ua
     if sig.shape[0] > 0:
         log_row(sig[k], t, y, u, ua)
@@ -197,7 +195,7 @@ def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl
     initial_mode(x, p, mode)
     y = np.zeros(NY)
     ym = np.zeros(NY)
-    w = np.zeros((W_ROWS, NX))
+    w = np.zeros((W_ROWS, x.shape[0]))
     g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
     ls = np.zeros(NLS)
@@ -237,5 +235,5 @@ def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl
     info[I_CONTACT] = mode[MODE_CONTACT]
     info[I_SLIP] = mode[MODE_SLIP]
     info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
-    for i in range(NX):
+    for i in range(x.shape[0]):
         x_end[i] = x[i]

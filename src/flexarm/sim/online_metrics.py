@@ -61,13 +61,11 @@ def metrics_sample(ma, mc, k, t, T, y, u, ua, internals_row, is_last_tick):
         ma[A_FORCE] += df * df
     if t <= mc[M_TF] + tol:
         ma[A_U] += ua * ua
-    if abs(ua) > ma[A_UMAX]:
-        ma[A_UMAX] = abs(ua)
+    ma[A_UMAX] = max(ma[A_UMAX], abs(ua))
     if t < mc[M_TF] - tol and abs(u) >= mc[M_USAT]:
         ma[A_NSAT] += 1.0
     if np.isnan(ma[A_TCONTACT]) or t < ma[A_TCONTACT]:
-        if abs(track) > ma[A_FREEMAX]:
-            ma[A_FREEMAX] = abs(track)
+        ma[A_FREEMAX] = max(ma[A_FREEMAX], abs(track))
     ma[A_FFINAL] = y[Y_FE]
     li = int(mc[M_LAM_INDEX])
     if li >= 0:

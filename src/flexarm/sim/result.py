@@ -75,7 +75,7 @@ class SimulationResult:
         times = self.event_times("contact")
         return float(times[0]) if times.size else float("nan")
 
-    def raise_for_status(self) -> "SimulationResult":
+    def raise_for_status(self) -> SimulationResult:
         if not self.success:
             raise SimulationError(self.message, result=self)
         return self

@@ -1,0 +1,75 @@
+"""Engine benchmark: compiled kernel vs the SciPy checking path.
+
+Scenario: the paper preset (λ = 0.8), PaperTrajectory (eq. 56), PD on the motor
+angle with k_p = 200 V/rad, k_d = 20 V·s/rad, T = 1 ms, 10 s simulated — the arm
+touches the surface at t ≈ 3.07 s, separates, re-contacts, and the motor sticks and
+slips after 4.5 s, so every event kind is exercised.
+
+* compiled path: one warm-up run (JIT / cache load), then the median of N runs;
+* checking path: one full 10-s run (no extrapolation).
+
+Targets: compiled ≤ 5 ms per 10-s run, and compiled at least 200× faster than the
+checking path. Run with::
+
+    python benchmarks/bench_engine.py [--runs N]
+
+This is a plain script: it prints, it never fails a test suite on wall-clock time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from flexarm.control.pd import PDController
+from flexarm.control.trajectory import PaperTrajectory
+from flexarm.params import SimSettings, plant_preset
+from flexarm.sim.engine import simulate
+
+TARGET_COMPILED_S = 5e-3
+TARGET_RATIO = 200.0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=30, help="timed compiled runs (≥ 20)")
+    args = ap.parse_args()
+    runs = max(20, args.runs)
+
+    plant = plant_preset("paper", contact_ratio=0.8)
+    controller = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())
+    settings = SimSettings(duration=10.0)
+
+    warm = simulate(plant, controller, settings, method="compiled").raise_for_status()
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        simulate(plant, controller, settings, method="compiled")
+        times.append(time.perf_counter() - t0)
+    t_compiled = statistics.median(times)
+
+    t0 = time.perf_counter()
+    chk = simulate(plant, controller, settings, method="checking").raise_for_status()
+    t_checking = time.perf_counter() - t0
+
+    ratio = t_checking / t_compiled
+    print(f"scenario: paper preset λ=0.8, PaperTrajectory, PD kp=200 kd=20, T=1 ms, "
+          f"{settings.duration:g} s, {warm.substeps} RK4 sub-steps/sample")
+    print(f"  events: compiled {len(warm.events)}, checking {len(chk.events)}; "
+          f"first contact at {warm.contact_time:.6f} s (checking {chk.contact_time:.6f} s)")
+    print(f"compiled path : median {t_compiled * 1e3:8.3f} ms per 10-s run over {runs} runs "
+          f"(min {min(times) * 1e3:.3f} ms, max {max(times) * 1e3:.3f} ms)")
+    print(f"checking path : {t_checking * 1e3:8.1f} ms for one full 10-s run (not scaled)")
+    print(f"ratio checking/compiled: {ratio:,.0f}x")
+    ok_time = t_compiled <= TARGET_COMPILED_S
+    ok_ratio = ratio >= TARGET_RATIO
+    print(f"target compiled <= {TARGET_COMPILED_S * 1e3:g} ms : "
+          f"{'MET' if ok_time else 'NOT MET'} ({t_compiled * 1e3:.3f} ms)")
+    print(f"target ratio >= {TARGET_RATIO:g}x     : {'MET' if ok_ratio else 'NOT MET'} "
+          f"({ratio:,.0f}x)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

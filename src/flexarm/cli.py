@@ -1,0 +1,311 @@
+"""``flexarm``: a thin command line over scenarios, the engine, metrics and figures.
+
+Commands: ``run``, ``show``, ``table3``, ``list`` and ``--version``.
+
+Exit codes: 0 success; 1 a simulation that did not complete (diverged/failed) or an
+unexpected error; 2 bad input (a parameter out of range, an unknown scenario, a bad
+``--set``, a malformed file; also typer's own usage errors). Errors are one line on
+stderr; ``-v`` shows the traceback. Heavy modules (numba, the engine, matplotlib) are
+imported inside the commands so ``flexarm --version`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import traceback
+from contextlib import contextmanager
+from pathlib import Path
+
+import typer
+
+EXIT_SIM_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+#: the paper scenarios behind Table III, (with DO, without DO) per λ
+TABLE3_SCENARIOS = {0.8: ("paper-08", "paper-08-no-do"), 0.7: ("paper-07", "paper-07-no-do")}
+TABLE3_COLUMNS = (("e_p_deg", "e_p [deg]"), ("e_f_N", "e_f [N]"), ("rmse", "RMSE"),
+                  ("rmsv_V", "RMSV [V]"))
+TABLE3_EXTRA = (("u_max_V", "max |u| [V]"), ("force_final_N", "F_e(t_f) [N]"),
+                ("lambda_hat_final", "λ̂(t_f)"), ("status", "status"))
+
+app = typer.Typer(
+    name="flexarm",
+    help="Simulate a flexible arm in contact with its environment (APIDSMC + DO).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+
+_state = {"verbose": False}
+
+_VERBOSE = typer.Option(False, "--verbose", "-v", help="Show tracebacks on errors.")
+_SET = typer.Option(None, "--set", "-s", metavar="KEY=VALUE",
+                    help="Override a scenario key, e.g. plant.environment.contact_ratio=0.7 "
+                         "(value: a TOML literal). Repeatable.")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+class _Exit(Exception):
+    def __init__(self, code: int, message: str | None = None):
+        self.code, self.message = code, message
+
+
+@contextmanager
+def _errors(verbose: bool):
+    """Map exceptions to one line on stderr and an exit code."""
+    from .errors import ParameterError, SimulationError
+
+    verbose = verbose or _state["verbose"]
+    try:
+        yield
+    except _Exit as exc:
+        if exc.message:
+            typer.echo(f"flexarm: error: {_one_line(exc.message)}", err=True)
+        raise typer.Exit(exc.code)
+    except (ParameterError, FileNotFoundError, IsADirectoryError) as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {_one_line(exc)}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    except SimulationError as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: simulation failed: {_one_line(exc)}", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED)
+    except (typer.Exit, typer.Abort, KeyboardInterrupt):
+        raise
+    except Exception as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} "
+                   "(run with -v for the traceback)", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED)
+
+
+def _version_callback(value: bool):
+    if value:
+        from . import __version__
+
+        typer.echo(f"flexarm {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: bool = typer.Option(False, "--version", callback=_version_callback, is_eager=True,
+                                 help="Print the version and exit."),
+    verbose: bool = _VERBOSE,
+):
+    """Simulate a single-link flexible arm touching its environment at an unknown point."""
+    _state["verbose"] = verbose
+
+
+def _load(scenario: str, sets: list[str] | None):
+    from .io.scenario import apply_overrides, load_scenario
+
+    s = load_scenario(scenario)
+    return apply_overrides(s, sets) if sets else s
+
+
+def _console(stderr: bool = False):
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False, soft_wrap=False)
+
+
+_METRIC_ROWS = (
+    ("e_p_deg", "e_p (eq. 54, free-motion tracking)", "deg"),
+    ("e_f_N", "e_f (eq. 54, force regulation)", "N"),
+    ("rmse", "RMSE = e_p + e_f (mixes units)", "deg+N"),
+    ("rmsv_V", "RMSV (eq. 55, applied voltage)", "V"),
+    ("u_max_V", "max |u|", "V"),
+    ("time_saturated_s", "time at ±u_sat", "s"),
+    ("t_contact_s", "first contact", "s"),
+    ("n_separations", "separations", ""),
+    ("force_final_N", "final force F_e(t_f)", "N"),
+    ("force_error_final_pct", "final force error", "%"),
+    ("lambda_hat_final", "final λ̂", ""),
+    ("lambda_settle_s", "λ̂ settled (|λ̂ − λ| ≤ 0.01) from", "s"),
+    ("free_tracking_error_max_deg", "max |θd − θt| before contact", "deg"),
+    ("status", "status", ""),
+)
+
+
+def _text(value: str):
+    """A table cell shown literally (no rich markup: "[deg]" is a unit, not a tag)."""
+    from rich.text import Text
+
+    return Text(value)
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.4f}" if abs(value) < 1e4 else f"{value:.4g}"
+    return str(value)
+
+
+@app.command("run")
+def run(
+    scenario: str = typer.Argument(..., help="A shipped scenario name (see `flexarm list`) or a .toml file."),
+    set_: list[str] | None = _SET,
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    output: Path | None = typer.Option(None, "--output", "-o", metavar="DIR",
+                                          help="Save fig7/fig8/fig9 PNGs of the run into DIR."),
+    verbose: bool = _VERBOSE,
+):
+    """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more)."""
+    with _errors(verbose):
+        from . import __version__
+        from .io.scenario import run_scenario, scenario_metrics
+
+        s = _load(scenario, set_)
+        result = run_scenario(s)
+        metrics = scenario_metrics(s, result)
+        record = metrics.to_dict()
+        if as_json:
+            typer.echo(json.dumps({
+                "scenario": s.name, **record, "message": result.message,
+                "contact_ratio": s.plant.environment.contact_ratio,
+                "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
+                "flexarm_version": __version__,
+            }))
+        else:
+            from rich.table import Table
+
+            table = Table(title=s.name, title_justify="left")
+            table.add_column("metric")
+            table.add_column("value", justify="right")
+            table.add_column("unit")
+            for key, label, unit in _METRIC_ROWS:
+                table.add_row(*map(_text, (label, _fmt(record[key]), unit)))
+            console = _console()
+            if s.description:
+                console.print(s.description, markup=False)
+            console.print(table)
+            console.print(result.message, markup=False)
+        if output is not None:
+            from .plots import save_figures
+
+            paths = save_figures(result, output)
+            if not as_json:
+                _console().print("figures: " + ", ".join(str(p) for p in paths), markup=False)
+        if not result.success:
+            raise _Exit(EXIT_SIM_FAILED, f"{s.name}: {result.message}")
+
+
+@app.command("show")
+def show(
+    scenario: str = typer.Argument(..., help="A shipped scenario name or a .toml file."),
+    set_: list[str] | None = _SET,
+    verbose: bool = _VERBOSE,
+):
+    """Print the resolved scenario as TOML (every default filled in, SI units)."""
+    with _errors(verbose):
+        from .io.scenario import scenario_to_toml
+
+        sys.stdout.write(scenario_to_toml(_load(scenario, set_)))
+
+
+@app.command("list")
+def list_(verbose: bool = _VERBOSE):
+    """List the shipped scenarios."""
+    with _errors(verbose):
+        from .io.scenario import list_scenarios, load_scenario
+
+        names = list_scenarios()
+        width = max(map(len, names), default=0)
+        for name in names:
+            typer.echo(f"{name:<{width}}  {load_scenario(name).description}")
+
+
+def _relative(ours: float | None, paper: float) -> tuple[str, str]:
+    """(our number, its relative difference from the paper's)."""
+    if ours is None:
+        return "—", ""
+    return f"{ours:.4f}", f"{100.0 * (ours - paper) / paper:+.0f} %"
+
+
+@app.command("table3")
+def table3(
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
+    output: Path | None = typer.Option(None, "--output", "-o", metavar="DIR",
+                                          help="Save fig14/fig15 PNGs (with vs without DO) per λ into DIR."),
+    verbose: bool = _VERBOSE,
+):
+    """Run the four paper scenarios and print Table III beside ours (λ = 0.8 and 0.7).
+
+    The paper's header is garbled; it is read as (e_p, e_f, RMSE, RMSV) (spec §6).
+    Table III does not state λ, so both λ are shown, each number with its relative
+    difference from the paper's.
+    """
+    with _errors(verbose):
+        from . import __version__
+        from .analysis.metrics import TABLE_III
+        from .io.scenario import load_scenario, run_scenario, scenario_metrics
+
+        ours: dict = {}
+        results: dict = {}
+        failed = []
+        for lam, names in TABLE3_SCENARIOS.items():
+            for key, name in zip(("with_do", "without_do"), names, strict=False):
+                s = load_scenario(name)
+                r = run_scenario(s)
+                results[(lam, key)] = r
+                ours[(lam, key)] = scenario_metrics(s, r).to_dict()
+                if not r.success:
+                    failed.append(f"{name}: {r.message}")
+        if as_json:
+            typer.echo(json.dumps({
+                "paper": TABLE_III,
+                "ours": {f"lambda={lam:g}": {key: ours[(lam, key)] for key in TABLE_III}
+                         for lam in TABLE3_SCENARIOS},
+                "columns": "e_p_deg, e_f_N, rmse, rmsv_V (Table III header read as in spec §6)",
+                "flexarm_version": __version__,
+            }))
+        else:
+            from rich.table import Table
+
+            console = _console()
+            for key, label in (("with_do", "APIDSMC equipped by DO"),
+                               ("without_do", "APIDSMC without DO")):
+                paper = TABLE_III[key]
+                table = Table(title=f"Table III, {label}", title_justify="left")
+                table.add_column("metric")
+                table.add_column("paper", justify="right")
+                for lam in TABLE3_SCENARIOS:
+                    table.add_column(f"ours λ = {lam:g}", justify="right")
+                    table.add_column("Δ", justify="right")
+                for column, head in TABLE3_COLUMNS:
+                    cells = []
+                    for lam in TABLE3_SCENARIOS:
+                        cells += list(_relative(ours[(lam, key)][column], paper[column]))
+                    table.add_row(*map(_text, (head, f"{paper[column]:.4f}", *cells)))
+                table.add_section()
+                for column, head in TABLE3_EXTRA:
+                    cells = []
+                    for lam in TABLE3_SCENARIOS:
+                        cells += [_fmt(ours[(lam, key)][column]), ""]
+                    table.add_row(*map(_text, (head, "", *cells)))
+                console.print(table)
+            console.print("Table III's header is garbled in the paper; read as (e_p, e_f, RMSE, "
+                          "RMSV) (spec §6). Its λ is not stated: both are shown. RMSE adds "
+                          "degrees to newtons. Δ: relative difference from the paper's number.",
+                          markup=False)
+        if output is not None:
+            from .plots import save_figures
+
+            for lam in TABLE3_SCENARIOS:
+                save_figures((results[(lam, "with_do")], results[(lam, "without_do")]), output,
+                             prefix=f"lambda{int(round(lam * 10)):02d}-")
+        if failed:
+            raise _Exit(EXIT_SIM_FAILED, "; ".join(failed))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()
