@@ -8,8 +8,11 @@ slips after 4.5 s, so every event kind is exercised.
 * compiled path: one warm-up run (JIT / cache load), then the median of N runs;
 * checking path: one full 10-s run (no extrapolation).
 
-Targets: compiled ≤ 5 ms per 10-s run, and compiled at least 200× faster than the
-checking path. Run with::
+A second case times the whole paper loop (scenario ``paper-08``: fictitious arm,
+target impedance, APIDSMC with disturbance observer, all inside the kernel) the same way.
+
+Targets: PD compiled ≤ 5 ms per 10-s run, and each case compiled at least 200× faster
+than the checking path (ratios measured in the same process, so machine load cancels). Run with::
 
     python benchmarks/bench_engine.py [--runs N]
 
@@ -24,6 +27,7 @@ import time
 
 from flexarm.control.pd import PDController
 from flexarm.control.trajectory import PaperTrajectory
+from flexarm.io.scenario import load_scenario
 from flexarm.params import SimSettings, plant_preset
 from flexarm.sim.engine import simulate
 
@@ -31,16 +35,8 @@ TARGET_COMPILED_S = 5e-3
 TARGET_RATIO = 200.0
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=30, help="timed compiled runs (≥ 20)")
-    args = ap.parse_args()
-    runs = max(20, args.runs)
-
-    plant = plant_preset("paper", contact_ratio=0.8)
-    controller = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())
-    settings = SimSettings(duration=10.0)
-
+def _time_case(label, plant, controller, settings, runs):
+    """Median compiled time over ``runs`` runs and one full checking run of the same loop."""
     warm = simulate(plant, controller, settings, method="compiled").raise_for_status()
     times = []
     for _ in range(runs):
@@ -52,22 +48,40 @@ def main() -> int:
     t0 = time.perf_counter()
     chk = simulate(plant, controller, settings, method="checking").raise_for_status()
     t_checking = time.perf_counter() - t0
-
     ratio = t_checking / t_compiled
-    print(f"scenario: paper preset λ=0.8, PaperTrajectory, PD kp=200 kd=20, T=1 ms, "
-          f"{settings.duration:g} s, {warm.substeps} RK4 sub-steps/sample")
+    print(f"{label}: {settings.duration:g} s simulated, {warm.substeps} RK4 sub-steps/sample")
     print(f"  events: compiled {len(warm.events)}, checking {len(chk.events)}; "
           f"first contact at {warm.contact_time:.6f} s (checking {chk.contact_time:.6f} s)")
-    print(f"compiled path : median {t_compiled * 1e3:8.3f} ms per 10-s run over {runs} runs "
+    print(f"  compiled path : median {t_compiled * 1e3:8.3f} ms per run over {runs} runs "
           f"(min {min(times) * 1e3:.3f} ms, max {max(times) * 1e3:.3f} ms)")
-    print(f"checking path : {t_checking * 1e3:8.1f} ms for one full 10-s run (not scaled)")
-    print(f"ratio checking/compiled: {ratio:,.0f}x")
-    ok_time = t_compiled <= TARGET_COMPILED_S
-    ok_ratio = ratio >= TARGET_RATIO
-    print(f"target compiled <= {TARGET_COMPILED_S * 1e3:g} ms : "
-          f"{'MET' if ok_time else 'NOT MET'} ({t_compiled * 1e3:.3f} ms)")
-    print(f"target ratio >= {TARGET_RATIO:g}x     : {'MET' if ok_ratio else 'NOT MET'} "
-          f"({ratio:,.0f}x)")
+    print(f"  checking path : {t_checking * 1e3:8.1f} ms for one full run (not scaled)")
+    print(f"  ratio checking/compiled: {ratio:,.0f}x")
+    return t_compiled, ratio
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=30, help="timed compiled runs (≥ 20)")
+    args = ap.parse_args()
+    runs = max(20, args.runs)
+
+    plant = plant_preset("paper", contact_ratio=0.8)
+    settings = SimSettings(duration=10.0)
+    pd = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())
+    t_pd, r_pd = _time_case("PD on θm (engine only)", plant, pd, settings, runs)
+
+    # the full paper loop: Blocks III → II → IV inside the kernel (scenario paper-08)
+    scenario = load_scenario("paper-08")
+    t_full, r_full = _time_case("paper-08: fictitious arm + impedance + APIDSMC + DO",
+                                scenario.plant, scenario.controller, scenario.sim, runs)
+
+    for label, t, ratio in (("PD", t_pd, r_pd), ("paper-08", t_full, r_full)):
+        ok_ratio = ratio >= TARGET_RATIO
+        print(f"{label:9s} target ratio >= {TARGET_RATIO:g}x : "
+              f"{'MET' if ok_ratio else 'NOT MET'} ({ratio:,.0f}x)")
+    ok_time = t_pd <= TARGET_COMPILED_S
+    print(f"PD        target compiled <= {TARGET_COMPILED_S * 1e3:g} ms : "
+          f"{'MET' if ok_time else 'NOT MET'} ({t_pd * 1e3:.3f} ms)")
     return 0
 
 
