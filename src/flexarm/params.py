@@ -100,14 +100,30 @@ class BeamModelParams(Frozen):
     """The distributed-mass Euler–Bernoulli link (used when ``link_model = "beam"``).
 
     Flexural rigidity EI = c·l/3 comes from :attr:`LinkParams.stiffness`, so both
-    link models share the static stiffness of the tip. Finite elements (cubic
-    Hermite) reduced to the first ``n_modes`` clamped modes.
+    link models share the static stiffness of the tip (and the lumped model's static
+    shapes). Finite elements (cubic Hermite) reduced to the first ``n_modes`` clamped
+    modes, plus (``static_correction``) the static shape of a point load at the contact
+    point λl, so that static contact deflections do not depend on the truncation.
+    Damping: ``modal_damping`` ζ on every kept coordinate, and Kelvin–Voigt C = τK when
+    :attr:`LinkParams.kelvin_voigt` is on (the same τ as the lumped link). See
+    :mod:`flexarm.plant.beam_plant`.
     """
 
     mass_per_length: float = Field(gt=0, description="ρA of the beam [kg/m]")
     n_elements: int = Field(10, ge=1, le=200, description="finite elements along the link")
-    n_modes: int = Field(3, ge=1, le=20, description="clamped modes kept")
+    n_modes: int = Field(3, ge=1, le=20, description="clamped modes kept (≤ 2·n_elements)")
     modal_damping: float = Field(0.0, ge=0, lt=1, description="ζ of every kept mode [-]")
+    static_correction: bool = Field(
+        True, description="add the static shape of a load at λl to the modal basis")
+
+    @model_validator(mode="after")
+    def _modes_fit(self):
+        if self.n_modes > 2 * self.n_elements:
+            raise ValueError(
+                f"n_modes = {self.n_modes!r}: the FE beam has 2·n_elements = "
+                f"{2 * self.n_elements} DOFs (valid range [1, {2 * self.n_elements}]); "
+                "increase n_elements")
+        return self
 
 
 class PlantParams(Frozen):
@@ -303,4 +319,5 @@ class SensorParams(Frozen):
 
     @property
     def ideal(self) -> bool:
-        return self == SensorParams()
+        """No corruption at all (the seed matters only with torque noise)."""
+        return self.model_copy(update={"seed": 0}) == SensorParams()

@@ -75,7 +75,7 @@ def test_bad_inputs_name_the_field(field, value):
 def test_from_material_rejects_bad_material():
     with pytest.raises(ParameterError, match="youngs_modulus = nan"):
         BeamProperties.from_material(0.98, float("nan"), 2.8e-3, 1800.0, 0.04, 4)
-    with pytest.raises(ParameterError, match="diameter = -0.001"):
+    with pytest.raises(ParameterError, match=r"diameter = -0\.001"):
         BeamProperties.from_material(0.98, 271e9, -1e-3, 1800.0, 0.04, 4)
     with pytest.raises(ParameterError, match="n_elements = 0"):
         BeamProperties.from_material(0.98, 271e9, 2.8e-3, 1800.0, 0.04, 0)
@@ -334,6 +334,7 @@ def test_energy_vectorised_and_checked():
     v = rng.normal(size=(4, 5))
     e = energy(p, q, v)
     assert e.shape == (5,)
-    assert e[2] == pytest.approx(0.5 * v[:, 2] @ M @ v[:, 2] + 0.5 * q[:, 2] @ K @ q[:, 2], rel=1e-14)
+    want = 0.5 * v[:, 2] @ M @ v[:, 2] + 0.5 * q[:, 2] @ K @ q[:, 2]
+    assert e[2] == pytest.approx(want, rel=1e-14)
     with pytest.raises(ParameterError, match="first dimension"):
         energy(p, np.zeros(3), np.zeros(3))

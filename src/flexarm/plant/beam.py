@@ -84,7 +84,8 @@ def _check_float(name: str, value, *, low: float, strict: bool, unit: str) -> fl
         )
     if (v <= low) if strict else (v < low):
         raise ParameterError(
-            f"BeamProperties.{name} = {value!r}: must be {rel} {low:g} (valid range {bound}) [{unit}]"
+            f"BeamProperties.{name} = {value!r}: must be {rel} {low:g} "
+            f"(valid range {bound}) [{unit}]"
         )
     return v
 
@@ -485,7 +486,8 @@ def _check_loads(props: BeamProperties, point_loads) -> list[tuple[float, float]
     return loads
 
 
-def static_displacement(props: BeamProperties, point_loads: Iterable[Sequence[float]]) -> np.ndarray:
+def static_displacement(props: BeamProperties,
+                        point_loads: Iterable[Sequence[float]]) -> np.ndarray:
     """Static nodal displacement q = K⁻¹ f on the mesh of ``props`` [m, rad].
 
     A load F at x inside element [x_a, x_b] enters as the consistent nodal load
@@ -651,6 +653,7 @@ def energy(props: BeamProperties, q, qdot, matrices: tuple[np.ndarray, np.ndarra
             f"q, qdot: first dimension must be {M.shape[0]} (2·n_elements), got "
             f"{q.shape[0]} and {v.shape[0]}"
         )
-    e = 0.5 * np.einsum("i...,ij,j...->...", v, M, v) + 0.5 * np.einsum("i...,ij,j...->...", q, K, q)
+    e = (0.5 * np.einsum("i...,ij,j...->...", v, M, v)
+         + 0.5 * np.einsum("i...,ij,j...->...", q, K, q))
     return float(e) if np.ndim(e) == 0 else e
 

@@ -33,6 +33,31 @@ PLANT_LUMPED = 0
 PLANT_INTEGRATOR = 1
 PLANT_BEAM = 2  # distributed-mass beam: plant/beam_plant.py (own state layout and p tail)
 
+# ---- beam plant tail (PLANT_BEAM only): p[NP + B_*], after the NP common slots.
+# Primary (set from BeamModelParams): B_RHOA … B_STATIC. Derived (plant/beam_plant.py
+# with_derived): the rest, then NB_ARRAYS arrays of length r = p[NP + B_NR], array j at
+# p[NP + NBH + j·r : NP + NBH + (j+1)·r].
+B_RHOA = 0  # ρA, mass per length [kg/m]
+B_NEL = 1  # finite elements along the link
+B_NMODES = 2  # clamped modes kept
+B_ZETA = 3  # modal damping ratio ζ of every kept coordinate [-]
+B_STATIC = 4  # 1 = static-correction vector of the contact load added to the basis
+B_NR = 5  # r, number of modal coordinates (derived)
+B_JB = 6  # J_beam = ρA l³/3 + m l², rigid inertia of beam + tip mass about the hub [kg m²]
+B_JEFF = 7  # J_beam − bᵀb, hub-side residual inertia of the reduced beam [kg m²]
+B_XC = 8  # contact position λl [m]
+B_EI = 9  # flexural rigidity EI = c l/3 [N m²]
+NBH = 10
+# the arrays (mass-normalised modal coordinates η_i)
+BA_W2 = 0  # ω_i² [1/s²]
+BA_DAMP = 1  # modal damping coefficient 2ζω_i + τω_i² [1/s]
+BA_B = 2  # b_i = φ_iᵀ M_rθ, hub coupling [kg^½ m]
+BA_PHIC = 3  # φ_i(λl), deflection at the contact point [m/kg^½]
+BA_PHIT = 4  # φ_i(l), deflection at the tip [m/kg^½]
+BA_GAUGE = 5  # −EI φ_i''(0), root bending moment (strain gauge) per η_i
+BA_TIP0 = 6  # η_i of the static tip-load shape with unit tip-angle deflection
+NB_ARRAYS = 7
+
 # ---- plant state vector x (float64)
 X_THM = 0  # θm, motor (load-side) angle [rad]
 X_DTHM = 1  # θ̇m [rad/s]
@@ -40,7 +65,8 @@ X_THT = 2  # θt, tip angle [rad]
 X_DTHT = 3  # θ̇t [rad/s]
 X_THC = 4  # θc, contact-point angle [rad] (free-shape value in free motion)
 X_S = 5  # surface deflection θs − θe [rad] (relaxes after separation)
-NX = 6
+NX = 6  # lumped and integrator plants; the beam's size is model.state_size(p)
+# beam state (plant/beam_plant.py): θm, θ̇m, η_1..η_r, η̇_1..η̇_r, s  → 2r + 3 slots
 
 # ---- mode vector (int64)
 MODE_CONTACT = 0  # 0 free, 1 in contact

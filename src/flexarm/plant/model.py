@@ -2,8 +2,9 @@
 
 Every function dispatches on ``p[P_KIND]`` to the model module of that kind
 (:mod:`flexarm.plant.lumped`; the integrator test plant ẋ = u lives in the
-lumped module's functions). The state size depends on the kind
-(:func:`state_size`); the measurement vector y (layout ``Y_*``) is common.
+lumped module's functions; :mod:`flexarm.plant.beam_plant` for the distributed beam).
+The state size depends on the kind (:func:`state_size`); the measurement vector y
+(layout ``Y_*``) is common.
 """
 
 from __future__ import annotations
@@ -11,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
-from . import lumped
+from . import beam_plant, lumped
 from .layout import (
     MODE_CONTACT,
     MODE_SLIP,
     NX,
     P_KIND,
+    PLANT_BEAM,
     PLANT_INTEGRATOR,
     X_DTHM,
     X_DTHT,
@@ -38,11 +40,15 @@ from .layout import (
 
 @njit(cache=True)
 def state_size(p):
+    if p[P_KIND] == PLANT_BEAM:
+        return beam_plant.state_size(p)
     return NX
 
 
 def plant_vector(plant) -> np.ndarray:
     """Kernel parameter vector of validated :class:`~flexarm.params.PlantParams`, any link model."""
+    if plant.link_model == "beam":
+        return beam_plant.plant_array(plant)
     return lumped.plant_array(plant)
 
 
@@ -56,12 +62,16 @@ def with_derived(p: np.ndarray) -> np.ndarray:
     if q.ndim != 1 or not np.all(np.isfinite(q)):
         from ..errors import ParameterError
         raise ParameterError(f"plant_vector must be a finite 1-D vector; got {p!r}")
+    if q.size and q[P_KIND] == PLANT_BEAM:
+        return beam_plant.with_derived(q)
     return lumped.with_derived(q)
 
 
 def initial_state(p: np.ndarray, initial) -> np.ndarray:
     """State vector of an :class:`~flexarm.params.InitialState` for plant vector p (rigid-body
     angles and rates of the motor and tip; the link starts undeflected beyond that)."""
+    if p[P_KIND] == PLANT_BEAM:
+        return beam_plant.initial_state(p, initial)
     x = np.zeros(state_size(p))
     x[X_THM] = initial.motor_angle
     x[X_DTHM] = initial.motor_rate
@@ -94,32 +104,49 @@ def fastest_rate(p: np.ndarray) -> float:
 
 @njit(cache=True)
 def rhs(x, mode, u, p, dx):
+    if p[P_KIND] == PLANT_BEAM:
+        beam_plant.rhs(x, mode, u, p, dx)
+        return
     lumped.rhs(x, mode, u, p, dx)
 
 
 @njit(cache=True)
 def event_values(x, mode, u, p, g):
+    if p[P_KIND] == PLANT_BEAM:
+        beam_plant.event_values(x, mode, u, p, g)
+        return
     lumped.event_values(x, mode, u, p, g)
 
 
 @njit(cache=True)
 def apply_event(ev, x, mode, u, p):
+    if p[P_KIND] == PLANT_BEAM:
+        beam_plant.apply_event(ev, x, mode, u, p)
+        return
     lumped.apply_event(ev, x, mode, u, p)
 
 
 @njit(cache=True)
 def update_mode_for_input(x, mode, u, p):
+    if p[P_KIND] == PLANT_BEAM:
+        return beam_plant.update_mode_for_input(x, mode, u, p)
     return lumped.update_mode_for_input(x, mode, u, p)
 
 
 @njit(cache=True)
 def initial_mode(x, p, mode):
+    if p[P_KIND] == PLANT_BEAM:
+        beam_plant.initial_mode(x, p, mode)
+        return
     lumped.initial_mode(x, p, mode)
 
 
 @njit(cache=True)
 def outputs(x, mode, p, y):
     """True plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip) into y."""
+    if p[P_KIND] == PLANT_BEAM:
+        beam_plant.outputs(x, mode, p, y)
+        return
     y[Y_THM] = x[X_THM]
     y[Y_DTHM] = x[X_DTHM]
     y[Y_THT] = x[X_THT]

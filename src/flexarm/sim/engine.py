@@ -262,6 +262,15 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     x_end[:] = x
 
 
+def _state_names(n: int) -> tuple[str, ...]:
+    """Names of the state slots: the lumped layout (6), or the beam's θm, θ̇m, η, η̇, s."""
+    if n == 6:
+        return ("θm", "θ̇m", "θt", "θ̇t", "θc", "s")
+    r = (n - 3) // 2
+    return ("θm", "θ̇m", *(f"η{i + 1}" for i in range(r)), *(f"η̇{i + 1}" for i in range(r)),
+            "s")
+
+
 def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings, controller,
                  method, nsub, raise_on_failure, sensors, ma):
     status = _STATUS[int(info[I_STATUS])]
@@ -279,7 +288,7 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
         mode = ("contact" if info[I_CONTACT] else "free") + ", " + {
             0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[I_SLIP])]
         values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
-            ("θm", "θ̇m", "θt", "θ̇t", "θc", "s"), x_end, strict=False))
+            _state_names(x_end.size), x_end, strict=False))
         if status == "diverged":
             message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
                        f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "

@@ -105,7 +105,10 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
             tfirst = rem
             for i in range(NEV):
                 if g1[i] <= 0.0 and (g0[i] > 0.0 or g1[i] < -tol[i]):
-                    if g0[i] > 0.0:
+                    if g0[i] >= 0.0:
+                        # g0 = 0: the step starts on the switching surface (e.g. a stop just
+                        # applied); the crossing is inside the step, not at its start —
+                        # applying it at once would repeat the same event forever (Zeno)
                         tau = _locate(i, x, mode, u, p, rem, g0[i], g1[i], w, gs)
                     else:
                         tau = 0.0  # already past zero at the step start: apply now
