@@ -160,3 +160,11 @@ def test_sensor_params_are_validated():
         SensorParams(torque_noise_std=float("nan"))
     with pytest.raises(ParameterError, match="sensors must be"):
         simulate(PLANT, TickRamp(), SETTINGS, sensors={"encoder_resolution": 1e-3})
+
+
+def test_seed_alone_keeps_sensing_ideal():
+    from flexarm.params import SensorParams
+
+    assert SensorParams(seed=3).ideal
+    assert not SensorParams(torque_noise_std=0.1, seed=3).ideal
+    assert not SensorParams(torque_offset=0.1).ideal
