@@ -276,8 +276,11 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
     status = _STATUS[int(info[I_STATUS])]
     last = int(info[I_LAST])
     rows = slice(0, last + 1)
-    signals = {name: sig[rows, j].copy() for j, (name, _, _) in enumerate(SIGNALS)}
-    internal = {name: internals[rows, j].copy() for j, name in enumerate(names)}
+    # one transposed copy each: every signal is a contiguous row of it (no per-column copies)
+    sig_t = np.ascontiguousarray(sig[rows].T)
+    int_t = np.ascontiguousarray(internals[rows].T)
+    signals = {name: sig_t[j] for j, (name, _, _) in enumerate(SIGNALS)}
+    internal = {name: int_t[j] for j, name in enumerate(names)}
     n_ev = int(info[I_NEV])
     events = tuple(Event(float(ev_t[i]), EVENT_NAMES[int(ev_code[i])]) for i in range(n_ev))
     if status == "completed":
