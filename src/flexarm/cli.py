@@ -1,12 +1,17 @@
-"""``flexarm``: a thin command line over scenarios, the engine, metrics and figures.
+"""``flexarm``: a thin command line over scenarios, the engine, metrics, result files, the report.
 
-Commands: ``run``, ``show``, ``table3``, ``list`` and ``--version``.
+Commands: ``run``, ``show``, ``validate``, ``list``, ``table3``, ``replay``, ``report``,
+``versions``, and the option ``--version``.
 
-Exit codes: 0 success; 1 a simulation that did not complete (diverged/failed) or an
-unexpected error; 2 bad input (a parameter out of range, an unknown scenario, a bad
-``--set``, a malformed file; also typer's own usage errors). Errors are one line on
-stderr; ``-v`` shows the traceback. Heavy modules (numba, the engine, matplotlib) are
-imported inside the commands so ``flexarm --version`` stays fast.
+Exit codes: 0 success; 1 a simulation that did not complete (diverged/failed), a replay
+that did not match, or an unexpected error; 2 bad input (a parameter out of range, an
+unknown scenario, a bad ``--set``, a malformed or missing file, an output that cannot be
+written; also typer's own usage errors). Errors are one line on stderr; ``-v`` shows the
+traceback. ``-q`` silences progress and informational lines (results still print).
+
+Heavy modules (numba, the engine, matplotlib, xarray) are imported inside the commands,
+so ``flexarm --version`` stays fast (tests/cli check that ``import flexarm.cli`` imports
+none of them).
 """
 
 from __future__ import annotations
@@ -37,9 +42,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-_state = {"verbose": False}
+_state = {"verbose": False, "quiet": False}
 
 _VERBOSE = typer.Option(False, "--verbose", "-v", help="Show tracebacks on errors.")
+_QUIET = typer.Option(False, "--quiet", "-q", help="No progress or informational output.")
 _SET = typer.Option(None, "--set", "-s", metavar="KEY=VALUE",
                     help="Override a scenario key, e.g. plant.environment.contact_ratio=0.7 "
                          "(value: a TOML literal). Repeatable.")
@@ -50,8 +56,10 @@ def _one_line(text: str) -> str:
 
 
 class _Exit(Exception):
-    def __init__(self, code: int, message: str | None = None):
-        self.code, self.message = code, message
+    """Leave with ``code`` after printing ``flexarm: <label>: <message>`` on stderr."""
+
+    def __init__(self, code: int, message: str | None = None, label: str = "error"):
+        self.code, self.message, self.label = code, message, label
 
 
 @contextmanager
@@ -64,18 +72,19 @@ def _errors(verbose: bool):
         yield
     except _Exit as exc:
         if exc.message:
-            typer.echo(f"flexarm: error: {_one_line(exc.message)}", err=True)
-        raise typer.Exit(exc.code)
-    except (ParameterError, FileNotFoundError, IsADirectoryError) as exc:
+            typer.echo(f"flexarm: {exc.label}: {_one_line(exc.message)}", err=True)
+        raise typer.Exit(exc.code) from None
+    except (ParameterError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError) as exc:
         if verbose:
             traceback.print_exc()
         typer.echo(f"flexarm: error: {_one_line(exc)}", err=True)
-        raise typer.Exit(EXIT_BAD_INPUT)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
     except SimulationError as exc:
         if verbose:
             traceback.print_exc()
         typer.echo(f"flexarm: simulation failed: {_one_line(exc)}", err=True)
-        raise typer.Exit(EXIT_SIM_FAILED)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
     except (typer.Exit, typer.Abort, KeyboardInterrupt):
         raise
     except Exception as exc:
@@ -83,7 +92,7 @@ def _errors(verbose: bool):
             traceback.print_exc()
         typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} "
                    "(run with -v for the traceback)", err=True)
-        raise typer.Exit(EXIT_SIM_FAILED)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
 
 
 def _version_callback(value: bool):
@@ -99,9 +108,15 @@ def main(
     version: bool = typer.Option(False, "--version", callback=_version_callback, is_eager=True,
                                  help="Print the version and exit."),
     verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
 ):
     """Simulate a single-link flexible arm touching its environment at an unknown point."""
     _state["verbose"] = verbose
+    _state["quiet"] = quiet
+
+
+def _quiet(quiet: bool) -> bool:
+    return quiet or _state["quiet"]
 
 
 def _load(scenario: str, sets: list[str] | None):
@@ -150,31 +165,50 @@ def _fmt(value) -> str:
     return str(value)
 
 
+def _is_netcdf(path: Path) -> bool:
+    return path.suffix.lower() in (".nc", ".nc4", ".netcdf")
+
+
 @app.command("run")
 def run(
-    scenario: str = typer.Argument(..., help="A shipped scenario name (see `flexarm list`) or a .toml file."),
+    scenario: str = typer.Argument(
+        ..., help="A shipped scenario name (see `flexarm list`) or a .toml file."),
     set_: list[str] | None = _SET,
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
-    output: Path | None = typer.Option(None, "--output", "-o", metavar="DIR",
-                                          help="Save fig7/fig8/fig9 PNGs of the run into DIR."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", metavar="PATH",
+        help="A path ending in .nc: write the traces with provenance as NetCDF (replay it with "
+             "`flexarm replay`). Any other path: a directory for fig7/fig8/fig9 PNGs, "
+             "metrics.json and the resolved scenario.toml."),
+    csv: Path | None = typer.Option(None, "--csv", metavar="FILE",
+                                    help="Also write the traces as CSV (for a spreadsheet)."),
     verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
 ):
     """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more)."""
     with _errors(verbose):
         from . import __version__
+        from .io.results import check_writable
         from .io.scenario import run_scenario, scenario_metrics
 
+        quiet = _quiet(quiet)
         s = _load(scenario, set_)
+        # outputs are checked before the run: a bad path fails fast and writes nothing
+        if output is not None:
+            check_writable(output, directory=not _is_netcdf(output))
+        if csv is not None:
+            check_writable(csv)
         result = run_scenario(s)
         metrics = scenario_metrics(s, result)
         record = metrics.to_dict()
+        summary = {
+            "scenario": s.name, **record, "message": result.message,
+            "contact_ratio": s.plant.environment.contact_ratio,
+            "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
+            "flexarm_version": __version__,
+        }
         if as_json:
-            typer.echo(json.dumps({
-                "scenario": s.name, **record, "message": result.message,
-                "contact_ratio": s.plant.environment.contact_ratio,
-                "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
-                "flexarm_version": __version__,
-            }))
+            typer.echo(json.dumps(summary))
         else:
             from rich.table import Table
 
@@ -185,18 +219,43 @@ def run(
             for key, label, unit in _METRIC_ROWS:
                 table.add_row(*map(_text, (label, _fmt(record[key]), unit)))
             console = _console()
-            if s.description:
+            if s.description and not quiet:
                 console.print(s.description, markup=False)
             console.print(table)
             console.print(result.message, markup=False)
+        written = []
         if output is not None:
-            from .plots import save_figures
+            written += _write_run_output(result, s, output, summary)
+        if csv is not None:
+            from .io.results import write_csv
 
-            paths = save_figures(result, output)
-            if not as_json:
-                _console().print("figures: " + ", ".join(str(p) for p in paths), markup=False)
+            written.append(write_csv(result, csv))
+        if written and not (as_json or quiet):
+            _console().print("wrote: " + ", ".join(str(p) for p in written), markup=False)
         if not result.success:
-            raise _Exit(EXIT_SIM_FAILED, f"{s.name}: {result.message}")
+            raise _Exit(EXIT_SIM_FAILED, f"{s.name}: {result.message}", "simulation failed")
+
+
+def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
+    """``-o``: a NetCDF file (path ending in .nc) or a directory of figures + metrics."""
+    import shlex
+
+    command = shlex.join(["flexarm", *sys.argv[1:]])
+    if _is_netcdf(output):
+        from .io.results import write_netcdf
+
+        return [write_netcdf(result, s, output, command=command)]
+    from .io.results import provenance, write_text
+    from .io.scenario import scenario_to_toml
+    from .plots import save_figures
+
+    paths = save_figures(result, output)
+    prov = {k: v for k, v in provenance(s, result, command=command).items()
+            if k != "scenario_toml"}
+    paths.append(write_text(Path(output) / "metrics.json",
+                            json.dumps({**summary, "provenance": prov}, indent=2) + "\n"))
+    paths.append(write_text(Path(output) / "scenario.toml", scenario_to_toml(s)))
+    return paths
 
 
 @app.command("show")
@@ -212,16 +271,156 @@ def show(
         sys.stdout.write(scenario_to_toml(_load(scenario, set_)))
 
 
+def _studies() -> tuple[list[tuple[str, str]], str | None]:
+    """[(name, description)] of the paper's robustness studies, or ([], why not available)."""
+    try:
+        from .studies.paper import PAPER_STUDIES
+    except ImportError as exc:
+        return [], f"not available ({exc})"
+    if isinstance(PAPER_STUDIES, dict):
+        items = list(PAPER_STUDIES.items())
+    else:
+        items = [(getattr(x, "name", x), x) for x in PAPER_STUDIES]
+    out = []
+    for name, value in items:
+        text = value if isinstance(value, str) else (
+            getattr(value, "title", None) or getattr(value, "description", None)
+            or getattr(value, "section", None) or "")
+        out.append((str(name), str(text) if text != name else ""))
+    return out, None
+
+
 @app.command("list")
-def list_(verbose: bool = _VERBOSE):
-    """List the shipped scenarios."""
+def list_(
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    verbose: bool = _VERBOSE,
+):
+    """List the shipped scenarios and the paper's robustness studies."""
     with _errors(verbose):
         from .io.scenario import list_scenarios, load_scenario
 
         names = list_scenarios()
-        width = max(map(len, names), default=0)
-        for name in names:
-            typer.echo(f"{name:<{width}}  {load_scenario(name).description}")
+        scenarios = [(name, load_scenario(name).description) for name in names]
+        studies, missing = _studies()
+        if as_json:
+            typer.echo(json.dumps({"scenarios": dict(scenarios), "studies": dict(studies),
+                                   "studies_unavailable": missing}))
+            return
+        width = max((len(n) for n, _ in [*scenarios, *studies]), default=0)
+        typer.echo("scenarios (flexarm run NAME):")
+        for name, text in scenarios:
+            typer.echo(f"  {name:<{width}}  {text}")
+        if missing:
+            typer.echo(f"studies: {missing}")
+        else:
+            typer.echo("studies (paper §6.2–6.6):")
+            for name, text in studies:
+                typer.echo(f"  {name:<{width}}  {text}".rstrip())
+
+
+@app.command("validate")
+def validate(
+    files: list[str] = typer.Argument(..., metavar="FILE...", help="Scenario .toml files "
+                                      "(or shipped names)."),
+    verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
+):
+    """Check scenario files: unknown keys, types, ranges (exit 2 with the first bad file)."""
+    with _errors(verbose):
+        from .io.scenario import load_scenario
+
+        for item in files:
+            s = load_scenario(item)
+            if not _quiet(quiet):
+                typer.echo(f"ok: {item} (scenario {s.name})")
+
+
+@app.command("versions")
+def versions_(
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    verbose: bool = _VERBOSE,
+):
+    """Print the environment: Python, platform, flexarm and its dependencies."""
+    with _errors(verbose):
+        from .io.results import versions
+
+        v = versions()
+        if as_json:
+            typer.echo(json.dumps(v))
+            return
+        width = max(map(len, v))
+        for key, value in v.items():
+            typer.echo(f"{key:<{width}}  {value}")
+
+
+@app.command("replay")
+def replay_(
+    file: Path = typer.Argument(..., metavar="RUN.nc",
+                                help="A result file of `flexarm run -o RUN.nc`."),
+    verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
+):
+    """Rerun a recorded run from its stored scenario; exit 1 unless every signal matches exactly."""
+    with _errors(verbose):
+        from .io.results import replay
+
+        report = replay(file)
+        recorded = report.recorded
+        if report.identical:
+            if not _quiet(quiet):
+                typer.echo(f"identical: {report.scenario}, all {len(report.compared)} variables "
+                           f"match bit for bit (recorded {recorded.get('created')} with flexarm "
+                           f"{recorded.get('flexarm_version')})")
+            return
+        for line in report.mismatches:
+            typer.echo(f"  {line}", err=True)
+        raise _Exit(EXIT_SIM_FAILED, f"replay of {file} differs in {len(report.mismatches)} of "
+                                     f"{len(report.compared)} variables")
+
+
+@app.command("report")
+def report_(
+    output: Path = typer.Option(..., "--output", "-o", metavar="DIR",
+                                help="Directory for report.html (self-contained), report.md and "
+                                     "its PNG figures."),
+    quick: bool = typer.Option(False, "--quick", help="Shorter runs and fewer of them (a smoke "
+                               "test: numbers are not comparable with the paper's)."),
+    workers: int | None = typer.Option(None, "--workers", min=1,
+                                       help="Parallel workers for the studies."),
+    verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
+):
+    """Run every paper scenario and study; write the reproduction report (HTML + Markdown)."""
+    with _errors(verbose):
+        from .io.results import check_writable
+        from .report import build_report, write_html, write_markdown
+
+        check_writable(output, directory=True)
+        console = _console(stderr=True)
+        show = not _quiet(quiet) and console.is_terminal
+        if show:
+            from rich.progress import (BarColumn, Progress, SpinnerColumn, TextColumn,
+                                       TimeElapsedColumn)
+
+            with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                          TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                          console=console, transient=True) as bar:
+                task = bar.add_task("report", total=None)
+
+                def step(label: str, done: int, total: int):
+                    bar.update(task, description=label, completed=done, total=total)
+
+                report = build_report(quick=quick, workers=workers, on_step=step)
+        else:
+            report = build_report(quick=quick, workers=workers)
+        html = write_html(report, output)
+        md = write_markdown(report, output)
+        if not _quiet(quiet):
+            counts = report.verdict_counts()
+            typer.echo(f"wrote {html} and {md}: " + ", ".join(
+                f"{n} {v}" for v, n in counts.items() if n))
+            for section in report.unavailable:
+                typer.echo(f"  {section}", err=True)
 
 
 def _relative(ours: float | None, paper: float) -> tuple[str, str]:
@@ -234,8 +433,9 @@ def _relative(ours: float | None, paper: float) -> tuple[str, str]:
 @app.command("table3")
 def table3(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of a table."),
-    output: Path | None = typer.Option(None, "--output", "-o", metavar="DIR",
-                                          help="Save fig14/fig15 PNGs (with vs without DO) per λ into DIR."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", metavar="DIR",
+        help="Save fig14/fig15 PNGs (with vs without DO) per λ into DIR."),
     verbose: bool = _VERBOSE,
 ):
     """Run the four paper scenarios and print Table III beside ours (λ = 0.8 and 0.7).
@@ -247,8 +447,11 @@ def table3(
     with _errors(verbose):
         from . import __version__
         from .analysis.metrics import TABLE_III
+        from .io.results import check_writable
         from .io.scenario import load_scenario, run_scenario, scenario_metrics
 
+        if output is not None:
+            check_writable(output, directory=True)
         ours: dict = {}
         results: dict = {}
         failed = []
@@ -304,8 +507,7 @@ def table3(
                 save_figures((results[(lam, "with_do")], results[(lam, "without_do")]), output,
                              prefix=f"lambda{int(round(lam * 10)):02d}-")
         if failed:
-            raise _Exit(EXIT_SIM_FAILED, "; ".join(failed))
+            raise _Exit(EXIT_SIM_FAILED, "; ".join(failed), "simulation failed")
 
 
-if __name__ == "__main__":  # pragma: no cover
-    app()
+# Further command groups (the robustness studies) register themselves below this line.

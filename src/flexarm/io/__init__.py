@@ -1,1 +1,1 @@
-"""flexarm.io"""
+"""flexarm.io: scenario files (:mod:`.scenario`), result files with provenance (:mod:`.results`)."""

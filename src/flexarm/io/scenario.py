@@ -1,4 +1,6 @@
-"""Scenario files: one TOML file names a complete closed-loop run (plant, controller, sampling, metrics).
+"""Scenario files: one TOML file names a complete closed-loop run.
+
+Plant, controller, sampling and metric windows.
 
 A scenario file is *sparse*: it names a preset and overrides what differs from it.
 
@@ -8,7 +10,7 @@ A scenario file is *sparse*: it names a preset and overrides what differs from i
     description = "..."
     preset = "paper"                 # "paper" (Tables I/II per degree → SI, spec §1) or "table1_si"
 
-    [plant.environment]              # the true plant: sections motor / friction / link / environment,
+    [plant.environment]              # the true plant: sections motor/friction/link/environment,
     contact_ratio = 0.8              # fields named as in flexarm.params
     surface_angle_deg = 25.0         # any angle field may be given in degrees with a _deg suffix
 
@@ -77,8 +79,17 @@ from ..params import (
 )
 
 __all__ = [
-    "MetricWindows", "Scenario", "apply_overrides", "build", "list_scenarios", "load_scenario",
-    "run_scenario", "scenario_from_dict", "scenario_metrics", "scenario_to_toml",
+    "MetricWindows",
+    "Scenario",
+    "apply_overrides",
+    "build",
+    "key_lines",
+    "list_scenarios",
+    "load_scenario",
+    "run_scenario",
+    "scenario_from_dict",
+    "scenario_metrics",
+    "scenario_to_toml",
 ]
 
 SCENARIO_PACKAGE = "flexarm.scenarios"
@@ -102,7 +113,7 @@ class MetricWindows(Frozen):
 
 
 class Scenario(Frozen):
-    """A resolved closed-loop run: true plant, controller (with its nominal plant), sampling, metrics.
+    """A resolved closed-loop run: true plant, controller (with its nominal plant), sampling.
 
     Build one with :func:`load_scenario` (file or shipped name) or :func:`scenario_from_dict`
     (sparse overrides of a preset); constructing it directly needs complete objects.
@@ -142,7 +153,8 @@ def _model_classes(annotation) -> list[type[BaseModel]]:
     """The BaseModel classes an annotation can hold (a model, or a union of models)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
-    return [a for a in typing.get_args(annotation) if isinstance(a, type) and issubclass(a, BaseModel)]
+    return [a for a in typing.get_args(annotation)
+            if isinstance(a, type) and issubclass(a, BaseModel)]
 
 
 _TRAJECTORY_TAGS = tuple(
@@ -188,7 +200,8 @@ def _range_text(info, name: str, scale: float = 1.0) -> str:
         return ""
     lo = hi = None
     for m in info.metadata:
-        for attr, side, op in (("gt", "lo", "<"), ("ge", "lo", "≤"), ("lt", "hi", "<"), ("le", "hi", "≤")):
+        for attr, side, op in (("gt", "lo", "<"), ("ge", "lo", "≤"), ("lt", "hi", "<"),
+                               ("le", "hi", "≤")):
             v = getattr(m, attr, None)
             if v is not None:
                 if side == "lo":
@@ -361,14 +374,75 @@ def _format_errors(errors: list[dict], deg_paths: dict) -> list[str]:
     return lines
 
 
-def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str | None = None
-                       ) -> Scenario:
+_PROBLEM_PATH = re.compile(r"^([A-Za-z0-9_-]+(?:\.[A-Za-z0-9_-]+)*)(?= = |: )")
+
+
+def _with_line(problem: str, key_lines: dict | None) -> str:
+    """Prefix ``problem`` (which starts with a key path) with the file line of that key.
+
+    The line of the key itself, else of its closest enclosing table that the file names.
+    """
+    if not key_lines:
+        return problem
+    m = _PROBLEM_PATH.match(problem)
+    if not m:
+        return problem
+    path = tuple(m.group(1).split("."))
+    for n in range(len(path), 0, -1):
+        if path[:n] in key_lines:
+            return f"line {key_lines[path[:n]]}: {problem}"
+    return problem
+
+
+_BARE_OR_QUOTED = r'(?:[A-Za-z0-9_-]+|"[^"]*"|\'[^\']*\')'
+_KEY = re.compile(rf"^\s*({_BARE_OR_QUOTED}(?:\s*\.\s*{_BARE_OR_QUOTED})*)\s*=")
+_TABLE = re.compile(rf"^\s*\[\[?\s*({_BARE_OR_QUOTED}(?:\s*\.\s*{_BARE_OR_QUOTED})*)\s*\]")
+
+
+def _split_key(dotted: str) -> tuple[str, ...]:
+    parts = re.findall(rf"{_BARE_OR_QUOTED}", dotted)
+    return tuple(p[1:-1] if p[:1] in "\"'" else p for p in parts)
+
+
+def key_lines(text: str) -> dict[tuple[str, ...], int]:
+    """Line numbers (1-based) of the tables and keys of a TOML text, by key path.
+
+    tomllib does not report where a key was; this light scanner of ``[table]`` headers
+    and ``key = value`` lines does (the file already parsed, so it is well formed).
+    Keys inside inline tables and multi-line strings are not located.
+    """
+    out: dict[tuple[str, ...], int] = {}
+    table: tuple[str, ...] = ()
+    in_string = None
+    for number, line in enumerate(text.splitlines(), 1):
+        if in_string:
+            if in_string in line:
+                in_string = None
+            continue
+        m = _TABLE.match(line)
+        if m:
+            table = _split_key(m.group(1))
+            out.setdefault(table, number)
+            continue
+        m = _KEY.match(line)
+        if m:
+            out.setdefault((*table, *_split_key(m.group(1))), number)
+            rest = line[m.end():]
+            for quote in ('"""', "'''"):
+                if rest.count(quote) == 1:
+                    in_string = quote
+    return out
+
+
+def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str | None = None,
+                       lines: dict | None = None) -> Scenario:
     """Resolve a sparse scenario (as parsed from TOML) into a :class:`Scenario`.
 
-    ``source`` names where ``data`` came from (a file path, ``--set``) in error messages.
+    ``source`` names where ``data`` came from (a file path, ``--set``) in error messages;
+    ``lines`` (from :func:`key_lines` of the file's text) adds the line of each offending key.
     """
-    def fail(lines: list[str]):
-        raise ParameterError(f"{source}: " + "; ".join(lines))
+    def fail(problems: list[str]):
+        raise ParameterError(f"{source}: " + "; ".join(_with_line(p, lines) for p in problems))
 
     if not isinstance(data, dict):
         fail([f"a scenario must be a table, got {type(data).__name__}"])
@@ -447,7 +521,7 @@ def load_scenario(name_or_path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{source}: not valid TOML: {exc}") from None
-    return scenario_from_dict(data, source=source, default_name=stem)
+    return scenario_from_dict(data, source=source, default_name=stem, lines=key_lines(text))
 
 
 # --------------------------------------------------------------------------- TOML out

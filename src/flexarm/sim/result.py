@@ -82,6 +82,7 @@ class SimulationResult:
 
     # ---------------------------------------------------------------- export
     def to_pandas(self):
+        """Signals and controller internals as a :class:`pandas.DataFrame` indexed by time [s]."""
         import pandas as pd
 
         data = {k: v for k, v in self.signals.items() if k != "time"}
@@ -89,17 +90,75 @@ class SimulationResult:
         return pd.DataFrame(data, index=pd.Index(self.t, name="time"))
 
     def to_xarray(self):
+        """Signals, controller internals and events as an :class:`xarray.Dataset`.
+
+        Every variable has ``units`` and ``long_name``; mode flags (``contact``, ``slip``,
+        ``fict_contact``) are stored as ``int8`` with CF ``flag_values``/``flag_meanings``;
+        events are the ``event_time``/``event_kind`` variables along dimension ``event``.
+        Attributes ``status`` and ``message``. Provenance is added by
+        :func:`flexarm.io.results.result_dataset`.
+        """
         import xarray as xr
 
-        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"})}
+        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time t_k = k T"})}
         data_vars = {}
+
+        def add(name, values, units, long_name):
+            attrs = {"units": units, "long_name": long_name}
+            if name in MODE_FLAGS:
+                values = np.asarray(values).astype(np.int8)
+                flag_values, meanings = MODE_FLAGS[name]
+                attrs["flag_values"] = np.asarray(flag_values, dtype=np.int8)
+                attrs["flag_meanings"] = meanings
+            data_vars[name] = ("time", values, attrs)
+
         for name, values in self.signals.items():
-            if name == "time":
-                continue
-            values = values.astype(np.int8) if name in ("contact", "slip") else values
-            data_vars[name] = ("time", values,
-                               {"units": self.units[name], "long_name": self.long_names[name]})
+            if name != "time":
+                add(name, values, self.units.get(name, "1"), self.long_names.get(name, name))
         for name, values in self.internals.items():
-            data_vars[name] = ("time", values, {"long_name": f"controller internal {name}"})
+            units, long_name = INTERNAL_UNITS.get(name, ("1", name))
+            add(name, values, units, f"controller internal: {long_name}")
+        codes = {kind: i for i, kind in enumerate(EVENT_NAMES)}
+        data_vars["event_time"] = ("event", np.array([e.time for e in self.events], dtype=float),
+                                   {"units": "s", "long_name": "time of a located mode switch"})
+        data_vars["event_kind"] = (
+            "event", np.array([codes[e.kind] for e in self.events], dtype=np.int8),
+            {"units": "1", "long_name": "kind of mode switch",
+             "flag_values": np.arange(len(EVENT_NAMES), dtype=np.int8),
+             "flag_meanings": " ".join(EVENT_NAMES)})
         return xr.Dataset(data_vars, coords=coords, attrs={"status": self.status,
                                                            "message": self.message})
+
+
+#: mode flags stored as integers: name → (flag values, CF flag_meanings)
+MODE_FLAGS = {
+    "contact": ((0, 1), "free contact"),
+    "slip": ((-1, 0, 1), "slipping_backwards stuck slipping_forwards"),
+    "fict_contact": ((0, 1), "free contact"),
+}
+
+#: units and long names of the controller internals (flexarm.control.apidsmc.INTERNALS)
+INTERNAL_UNITS = {
+    "theta_d": ("rad", "desired angle θd, eq. (56)"),
+    "theta_ref": ("rad", "reference angle θr = θd − ε (Block II)"),
+    "theta_ref_rate": ("rad/s", "reference rate θ̇r"),
+    "controlled_angle": ("rad", "controlled angle y (fictitious θt or θc)"),
+    "error": ("rad", "tracking error e = θr − y"),
+    "error_integral": ("rad s", "integral of the error E"),
+    "sigma": ("rad/s", "sliding surface σ"),
+    "K_P": ("1/s2", "adaptive gain K_P, eq. (39)"),
+    "K_I": ("1/s3", "adaptive gain K_I, eq. (39)"),
+    "K_D": ("1/s", "adaptive gain K_D, eq. (39)"),
+    "d_hat": ("rad/s2", "observer state d̂, eq. (45)"),
+    "e_hat": ("rad/s2", "disturbance estimate ê, eq. (38)"),
+    "u_pid": ("V", "PID part u_PID, eq. (35)"),
+    "u_s": ("V", "sliding-mode part u_s, eq. (36)"),
+    "u_n": ("V", "observer part u_n, eq. (43)"),
+    "lambda_hat": ("1", "estimated contact ratio λ̂, eq. (24)"),
+    "force_estimate": ("N", "force F̂e fed to Block II"),
+    "target_stiffness": ("N/rad", "target stiffness k_p, eq. (23)"),
+    "fict_tip_angle": ("rad", "fictitious arm tip angle θt^f"),
+    "fict_contact_angle": ("rad", "fictitious arm contact-point angle θc^f"),
+    "fict_contact": ("1", "fictitious arm in contact (1) or free (0)"),
+    "fict_coupling_torque": ("N m", "fictitious arm coupling torque Γ_l^f"),
+}
