@@ -511,3 +511,6 @@ def table3(
 
 
 # Further command groups (the robustness studies) register themselves below this line.
+from .studies.cli import register as _register_studies  # noqa: E402  (only imports typer)
+
+_register_studies(app)

@@ -42,20 +42,46 @@ from .online_metrics import (
 _EV_BUFFER = 4096
 
 
+@njit(cache=True, nogil=True)
+def _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
+                 MC, n_int, MA, INFO, XEND):
+    """Variant i: the single-run kernel without traces (its own scratch arrays)."""
+    sig = np.zeros((0, NSIG))
+    internals = np.zeros((0, n_int))
+    ev_t = np.zeros(_EV_BUFFER)
+    ev_code = np.zeros(_EV_BUFFER, dtype=np.int64)
+    cs = CS0[i].copy()
+    closed_loop(P[i], X0[i], kind, CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev,
+                SP[i], NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, False,
+                INFO[i], XEND[i])
+
+
 @njit(cache=True, parallel=True)
 def closed_loop_batch(P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
                       MC, n_int, MA, INFO, XEND):
-    """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i]."""
+    """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i].
+
+    Variants are spread over numba's threads (``prange``); each writes only its own
+    rows of MA, INFO and XEND, so the result does not depend on the thread count.
+    """
     nvar = P.shape[0]
     for i in prange(nvar):
-        sig = np.zeros((0, NSIG))
-        internals = np.zeros((0, n_int))
-        ev_t = np.zeros(_EV_BUFFER)
-        ev_code = np.zeros(_EV_BUFFER, dtype=np.int64)
-        cs = CS0[i].copy()
-        closed_loop(P[i], X0[i], kind, CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev,
-                    SP[i], NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, False,
-                    INFO[i], XEND[i])
+        _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
+                     MC, n_int, MA, INFO, XEND)
+
+
+@njit(cache=True, nogil=True)
+def closed_loop_batch_serial(P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP,
+                             NOISE, MC, n_int, MA, INFO, XEND):
+    """:func:`closed_loop_batch` on the calling thread only, without the GIL.
+
+    For callers that parallelise themselves (one batch per Dask worker thread): the
+    very same per-variant code, so the numbers are bit for bit those of the parallel
+    kernel.
+    """
+    for i in range(P.shape[0]):
+        _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
+                     MC, n_int, MA, INFO, XEND)
 
 
 METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
@@ -116,12 +142,70 @@ class BatchResult:
 
 
 def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
-                   initials=None, sensors=None, metric_windows=(3.0, 4.5)) -> BatchResult:
+                   initials=None, sensors=None, metric_windows=(3.0, 4.5),
+                   parallel: bool = True, threads: int | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
     All controllers must be compiled controllers of one kind (their vectors may differ:
     e.g. each with its own nominal model). Returns per-variant metrics and status.
+
+    ``parallel=False`` runs the variants one after another on the calling thread with
+    the GIL released (for callers that parallelise themselves, e.g. Dask worker
+    threads); ``threads`` caps numba's threads for a parallel batch (default: all).
+    Either way every variant's numbers are the same, bit for bit.
     """
+    args = prepare_batch(plants, controllers, settings, initials=initials, sensors=sensors,
+                         metric_windows=metric_windows)
+    return run_prepared(args, parallel=parallel, threads=threads)
+
+
+@dataclass(frozen=True)
+class PreparedBatch:
+    """The flat kernel arrays of a batch (see :func:`prepare_batch`)."""
+
+    arrays: tuple
+    T: float
+
+    def __len__(self) -> int:
+        return self.arrays[0].shape[0]
+
+
+def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
+                 threads: int | None = None) -> BatchResult:
+    """Run a :class:`PreparedBatch` in the compiled kernel; the arrays are not modified."""
+    import numba
+
+    (P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
+    nvar = P.shape[0]
+    MA = np.zeros((nvar, NMA))
+    INFO = np.zeros((nvar, NINFO), dtype=np.int64)
+    XEND = np.zeros_like(X0)
+    if parallel:
+        if threads is not None:
+            if not 1 <= threads:
+                raise ParameterError(f"simulate_batch: threads = {threads!r}; valid range "
+                                     f"1 ≤ threads ≤ {numba.config.NUMBA_NUM_THREADS}")
+            before = numba.get_num_threads()
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        try:
+            closed_loop_batch(P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
+                              n_int, MA, INFO, XEND)
+        finally:
+            if threads is not None:
+                numba.set_num_threads(before)
+    else:
+        closed_loop_batch_serial(P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
+                                 n_int, MA, INFO, XEND)
+    rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
+    metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
+    status = _STATUS[INFO[:, I_STATUS]]
+    failure = np.where(INFO[:, I_STATUS] != 0, INFO[:, I_TICK] * T, np.nan)
+    return BatchResult(metrics=metrics, status=status, failure_time=failure, final_state=XEND)
+
+
+def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
+                  initials=None, sensors=None, metric_windows=(3.0, 4.5)) -> PreparedBatch:
+    """The kernel arrays of a batch: the Python-side half of :func:`simulate_batch`."""
     settings = settings if settings is not None else SimSettings()
     plants = list(plants)
     nvar = len(plants)
@@ -154,14 +238,7 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
         NOISE[i, : len(b)] = b
     MC = np.stack([metric_config(pl, P[i], c, names, settings, metric_windows)
                    for i, (pl, c) in enumerate(zip(plants, controllers, strict=False))])
-    MA = np.zeros((nvar, NMA))
-    INFO = np.zeros((nvar, NINFO), dtype=np.int64)
-    XEND = np.zeros_like(X0)
-    closed_loop_batch(P, X0, next(iter(kinds)), CP, CS0, T, n, NSUB, settings.divergence_angle,
-                      settings.max_events_per_tick, SP, NOISE, MC, max(1, len(names)), MA, INFO,
-                      XEND)
-    rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
-    metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
-    status = _STATUS[INFO[:, I_STATUS]]
-    failure = np.where(INFO[:, I_STATUS] != 0, INFO[:, I_TICK] * T, np.nan)
-    return BatchResult(metrics=metrics, status=status, failure_time=failure, final_state=XEND)
+    arrays = (P, X0, int(next(iter(kinds))), CP, CS0, float(T), int(n), NSUB,
+              float(settings.divergence_angle), int(settings.max_events_per_tick), SP, NOISE,
+              MC, max(1, len(names)))
+    return PreparedBatch(arrays=arrays, T=float(T))

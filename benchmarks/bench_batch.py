@@ -1,0 +1,288 @@
+"""Batch benchmark: runs per second of paper-scenario variants, batch kernel vs single runs.
+
+Scenario: ``paper-08`` (APIDSMC + DO + fictitious arm, λ = 0.8, T = 1 ms, t_f = 10 s),
+N variants with the tip mass, motor inertia and viscous friction drawn within ±5 % of
+the nominal (the controller keeps the nominal model), all in one process:
+
+* single-run loop: :func:`flexarm.sim.engine.simulate` per variant (full traces), as a
+  user would loop; also the kernel alone per run (``simulate_batch`` of one variant);
+* batch: :func:`flexarm.sim.batch.simulate_batch` of N = 1000 and 10000 variants on all
+  cores, split into its Python preparation and the compiled kernel; and on one thread;
+* the same batch with a PD controller (no fictitious arm, no APIDSMC): the plant's share;
+* a floating-point operation count per run (counted in the code, see :data:`FLOPS`) and
+  the machine's measured flop rate (an FMA loop), to say how close the kernel comes.
+
+Target from issue 4: ≥ 2000 full paper-loop runs/s on 2 cores. This is a plain script:
+it prints ratios and rates, it never fails a test suite on wall-clock time::
+
+    python benchmarks/bench_batch.py [--sizes 1000 10000] [--single 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+TARGET_RUNS_PER_S = 2000.0
+
+#: floating-point operations (+ − × ÷, each 1; comparisons and abs not counted), counted
+#: by reading the code of plant/lumped.py, sim/integrate.py, estimation/fictitious_arm.py,
+#: control/apidsmc.py, control/impedance.py, sim/online_metrics.py (contact mode, the
+#: mode of 70 % of the paper run; free motion is a few % cheaper)
+FLOPS = {
+    # link_contact_minv: l3 (3), k2 (2), dc (3), n1 (7), n2 (8), θ̈t, θ̇c (6), F_e (8), Γ_l (6)
+    "link_outputs": 43,
+    # link_outputs + motor_accel (12: K n u, v n² θ̇m, Γ_c slip, 3 sums, ÷ J n²)
+    "plant_rhs": 55,
+    # 4 rhs + 3 stages × 6 states × 3 + final 6 × 7 + h/6
+    "plant_rk4": 4 * 55 + 3 * 6 * 3 + 6 * 7 + 1,
+    # event_values: link_outputs + the gap/force/stick tests
+    "plant_events": 45,
+    # fictitious arm, per sub-step: RK4 of 4 states (4 × 46 + 4 × 16 + 10) + 2 event tests
+    "fict_substep": 4 * 46 + 4 * 16 + 10 + 2 * 46,
+    # per sample: M⁻¹ (25), sub-step count (25), outputs (43), eq. (24) (3)
+    "fict_per_tick": 25 + 25 + 43 + 3,
+    # Blocks II + IV: k_p (8), θd (5), impedance ε̈ (8), a, b, z (17), errors and σ (12),
+    # u_PID, u_s, u_n (25), DO and gain updates (27), E (2), impedance RK4 (52)
+    "controller": 8 + 5 + 8 + 17 + 12 + 25 + 27 + 2 + 52,
+    # measurement (link outputs 43), metrics (20), sample-and-hold and saturation (4)
+    "loop": 43 + 20 + 4,
+}
+
+
+def flops_per_tick(nsub: int, fict_sub: float) -> float:
+    plant = FLOPS["plant_events"] + nsub * (FLOPS["plant_rk4"] + FLOPS["plant_events"])
+    fict = FLOPS["fict_per_tick"] + fict_sub * FLOPS["fict_substep"]
+    return plant + fict + FLOPS["controller"] + FLOPS["loop"]
+
+
+#: Zen 4 (this machine's AMD EPYC, family 25): 2 FMA pipes × 256 bit = 16 double flops per
+#: cycle per core; the clock taken as the TSC's nominal 2.6 GHz (BogoMIPS / 2)
+PEAK_FLOPS_PER_CYCLE = 16
+NOMINAL_GHZ = 2.6
+
+
+def _machine_flops(threads: int) -> tuple[float, float]:
+    """(GFLOP/s of an L1-resident array FMA loop on `threads` cores, GFLOP/s of a dependent
+    scalar multiply-add chain on one core: the two ends of what compiled code attains)."""
+    from flexarm._jit import njit, prange
+
+    @njit(fastmath=True, parallel=True, cache=False)
+    def fma_array(n_rep, out):
+        for t in prange(out.shape[0]):
+            x = np.full(1024, 1.0 + t * 1e-9)
+            for _ in range(n_rep):
+                for i in range(1024):
+                    x[i] = x[i] * 0.999999 + 1e-7
+            out[t] = x.sum()
+
+    @njit(cache=False)
+    def chain_scalar(n_rep):
+        x = 1.0
+        for _ in range(n_rep):
+            x = x * 0.999999 + 1e-7
+        return x
+
+    out = np.zeros(threads)
+    fma_array(10, out)
+    n_rep = 200_000
+    t0 = time.perf_counter()
+    fma_array(n_rep, out)
+    vec = 2.0 * 1024 * n_rep * threads / (time.perf_counter() - t0) / 1e9
+    chain_scalar(10)
+    t0 = time.perf_counter()
+    chain_scalar(50_000_000)
+    sca = 2.0 * 50_000_000 / (time.perf_counter() - t0) / 1e9
+    return vec, sca
+
+
+def _component_times(s, n: int = 10000) -> tuple[float, float]:
+    """(µs per sample of the plant's RK4 + events, µs per sample of Blocks II–IV with the
+    fictitious arm), each timed alone in a compiled loop: where the kernel's time goes."""
+    from flexarm._jit import njit
+    from flexarm.control.compiled import controller_step
+    from flexarm.params import InitialState
+    from flexarm.plant.layout import NEV, NY
+    from flexarm.plant.model import initial_mode, initial_state, plant_vector
+    from flexarm.sim.integrate import W_ROWS, advance
+    from flexarm.sim.kernel import EVENT_TOL
+
+    @njit(cache=False)
+    def plant_loop(p, x0, u, T, nsub, n):
+        x = x0.copy()
+        mode = np.zeros(2, dtype=np.int64)
+        initial_mode(x, p, mode)
+        mode[1] = 1
+        w = np.zeros((W_ROWS, x.shape[0]))
+        g = np.zeros((3, NEV))
+        ev_t = np.zeros(4096)
+        ev_c = np.zeros(4096, dtype=np.int64)
+        n_ev = np.zeros(2, dtype=np.int64)
+        for k in range(n):  # u = 1.5 V held: the arm swings into contact and presses on
+            n_ev[0] = 0
+            advance(x, mode, u, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_c, n_ev, 64)
+        return x[0]
+
+    @njit(cache=False)
+    def ctrl_loop(cp, cs0, T, n, kind):
+        cs = cs0.copy()
+        out = np.zeros(32)
+        y = np.zeros(NY)
+        acc = 0.0
+        for k in range(n):  # the motor angle ramps to 0.4 rad in 3 s, then stays
+            y[0] = 0.4 * min(k * T, 3.0) / 3.0
+            acc += controller_step(kind, k, k * T, y, cp, cs, out)
+        return acc
+
+    from flexarm.sim.engine import choose_substeps
+
+    p = plant_vector(s.plant)
+    x0 = initial_state(p, InitialState())
+    T = s.sim.sample_time
+    nsub = choose_substeps(p, s.sim)
+    cp = s.controller.parameter_vector(s.plant, s.sim)
+    cs0 = s.controller.initial_state(s.plant, s.sim)
+    plant_loop(p, x0, 1.5, T, nsub, 10)
+    ctrl_loop(cp, cs0, T, 10, s.controller.kind)
+    t0 = time.perf_counter()
+    plant_loop(p, x0, 1.5, T, nsub, n)
+    t_plant = (time.perf_counter() - t0) / n * 1e6
+    t0 = time.perf_counter()
+    ctrl_loop(cp, cs0, T, n, s.controller.kind)
+    t_ctrl = (time.perf_counter() - t0) / n * 1e6
+    return t_plant, t_ctrl
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000])
+    ap.add_argument("--single", type=int, default=50, help="single runs in the loop")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import numba
+
+    from flexarm.control.pd import PDController
+    from flexarm.control.trajectory import PaperTrajectory
+    from flexarm.estimation.fictitious_arm import fict_substeps
+    from flexarm.io.scenario import load_scenario
+    from flexarm.plant.model import plant_vector
+    from flexarm.sim.batch import prepare_batch, run_prepared, simulate_batch
+    from flexarm.sim.engine import choose_substeps, simulate
+
+    s = load_scenario("paper-08")
+    n_max = max([*args.sizes, args.single])
+    rng = np.random.default_rng(np.random.SeedSequence(args.seed))
+    plants = []
+    for _ in range(n_max):
+        f = 1.0 + rng.uniform(-0.05, 0.05, 3)
+        mo, li = s.plant.motor, s.plant.link
+        plants.append(s.plant.model_copy(update={
+            "motor": mo.model_copy(update={"inertia": mo.inertia * f[0],
+                                           "viscous_friction": mo.viscous_friction * f[1]}),
+            "link": li.model_copy(update={"tip_mass": li.tip_mass * f[2]})}))
+    ctrl, sim = s.controller, s.sim
+    threads = numba.get_num_threads()
+    print(f"scenario: paper-08 (APIDSMC + DO, λ = 0.8, T = 1 ms, t_f = {sim.duration:g} s, "
+          f"{sim.n_ticks + 1} samples), variants m, J, v within ±5 %")
+    print(f"machine: {os.cpu_count()} cores, numba threads {threads}, threading layer "
+          f"{numba.threading_layer() if _warm(simulate_batch, plants, ctrl, sim) else '?'}")
+
+    # single-run loop in the same process
+    simulate(plants[0], ctrl, sim)
+    t0 = time.perf_counter()
+    for pl in plants[: args.single]:
+        simulate(pl, ctrl, sim)
+    single = args.single / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    for pl in plants[: args.single]:
+        simulate_batch([pl], ctrl, sim, parallel=False)
+    kernel_single = args.single / (time.perf_counter() - t0)
+    print(f"single-run loop (simulate, traces): {single:8.1f} runs/s  "
+          f"({1e3 / single:.2f} ms/run)")
+    print(f"single-run kernel only (1 thread) : {kernel_single:8.1f} runs/s  "
+          f"({1e3 / kernel_single:.2f} ms/run)")
+
+    rates = {}
+    for n in args.sizes:
+        t0 = time.perf_counter()
+        prep = prepare_batch(plants[:n], ctrl, sim)
+        t_prep = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = run_prepared(prep)
+        t_kern = time.perf_counter() - t0
+        ok = int(np.sum(res.status == "completed"))
+        total = n / (t_prep + t_kern)
+        rates[n] = total
+        print(f"batch N = {n:5d}: {total:8.1f} runs/s overall (prepare {t_prep:.2f} s, kernel "
+              f"{t_kern:.2f} s = {n / t_kern:.1f} runs/s), {ok}/{n} completed; "
+              f"× {total / single:.2f} the single-run loop, × {n / t_kern / kernel_single:.2f} "
+              "the single kernel")
+    n1 = min(args.sizes)
+    prep = prepare_batch(plants[:n1], ctrl, sim)
+    t0 = time.perf_counter()
+    run_prepared(prep, threads=1)
+    one_thread = n1 / (time.perf_counter() - t0)
+    print(f"batch N = {n1} on 1 thread: {one_thread:.1f} runs/s (kernel); "
+          f"{threads} threads give × {rates[n1] / one_thread:.2f} overall")
+
+    pd_ctrl = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())
+    simulate_batch(plants[:2], pd_ctrl, sim)
+    prep = prepare_batch(plants[:n1], pd_ctrl, sim)
+    t0 = time.perf_counter()
+    run_prepared(prep)
+    pd_rate = n1 / (time.perf_counter() - t0)
+    print(f"same batch with a PD controller (plant only): {pd_rate:.1f} runs/s (kernel)")
+
+    p = plant_vector(s.plant)
+    nsub = choose_substeps(p, sim)
+    pn = p  # the nominal plant is the paper plant
+    f_free = fict_substeps(pn, ctrl.initial_contact_ratio, sim.sample_time)
+    f_cont = fict_substeps(pn, s.plant.environment.contact_ratio, sim.sample_time)
+    t_c = 3.0
+    fict_sub = (t_c * f_free + (sim.duration - t_c) * f_cont) / sim.duration
+    per_tick = flops_per_tick(nsub, fict_sub)
+    per_run = per_tick * (sim.n_ticks + 1)
+    print(f"flops: plant {nsub} RK4 sub-steps/sample, fictitious arm {f_free} (λ̂ = 0.5) to "
+          f"{f_cont} (λ̂ = 0.8) sub-steps → ≈ {per_tick:.0f} flops per sample, "
+          f"{per_run / 1e6:.1f} MFLOP per 10-s run")
+    t_plant, t_ctrl = _component_times(s)
+    t_tick = 1e6 / kernel_single / (sim.n_ticks + 1)
+    plant_flops = FLOPS["plant_events"] + nsub * (FLOPS["plant_rk4"] + FLOPS["plant_events"])
+    ctrl_flops = per_tick - plant_flops - FLOPS["loop"]
+    print(f"where the time goes (one thread, µs per sample): whole loop {t_tick:.3f}; plant "
+          f"RK4 + events alone {t_plant:.3f} ({plant_flops:.0f} flops → "
+          f"{plant_flops / t_plant / 1e3:.2f} GFLOP/s); controller + fictitious arm alone "
+          f"{t_ctrl:.3f} ({ctrl_flops:.0f} flops → {ctrl_flops / t_ctrl / 1e3:.2f} GFLOP/s)")
+    vec, sca = _machine_flops(threads)
+    peak = PEAK_FLOPS_PER_CYCLE * NOMINAL_GHZ * threads
+    best = max(rates.values())
+    achieved = best * per_run / 1e9
+    print(f"achieved: {achieved:.2f} GFLOP/s at {best:.0f} runs/s on {threads} threads "
+          f"({achieved / threads:.2f} GFLOP/s per core)")
+    print(f"machine: theoretical peak {peak:.0f} GFLOP/s on {threads} cores "
+          f"({PEAK_FLOPS_PER_CYCLE} flops/cycle × {NOMINAL_GHZ} GHz); measured L1 array FMA "
+          f"loop {vec:.1f} GFLOP/s on {threads} cores; dependent scalar multiply-add chain "
+          f"{sca:.2f} GFLOP/s on one core")
+    print(f"  → the kernel runs at {100 * achieved / peak:.1f} % of the theoretical peak, "
+          f"{100 * achieved / vec:.0f} % of the array FMA loop, "
+          f"{achieved / (sca * threads):.1f}× a dependent scalar chain on every core")
+    print(f"  → flop limits for {per_run / 1e6:.1f} MFLOP/run: {peak * 1e9 / per_run:.0f} runs/s "
+          f"at the theoretical peak, {vec * 1e9 / per_run:.0f} runs/s at the array FMA rate")
+    met = best >= TARGET_RUNS_PER_S
+    print(f"target ≥ {TARGET_RUNS_PER_S:g} runs/s on 2 cores: {'MET' if met else 'NOT MET'} "
+          f"({best:.0f} runs/s, {best / TARGET_RUNS_PER_S:.1%} of the target)")
+    return 0
+
+
+def _warm(simulate_batch, plants, ctrl, sim) -> bool:
+    simulate_batch(plants[:2], ctrl, sim)  # JIT / cache load
+    simulate_batch(plants[:1], ctrl, sim, parallel=False)
+    return True
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

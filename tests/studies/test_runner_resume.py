@@ -1,0 +1,117 @@
+"""Study files: written whole, resumed without redoing finished chunks, guarded by a key."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from flexarm.errors import ParameterError
+from flexarm.studies import runner
+from flexarm.studies.montecarlo import mc_plan
+from flexarm.studies.runner import read_table, run_plan
+
+DISTS = ["plant.link.tip_mass=rel(20%)"]
+
+
+@pytest.fixture(scope="module")
+def plan(short_base):
+    return mc_plan(short_base, DISTS, samples=7, seed=11, chunk_size=2)
+
+
+def test_files_and_manifest(plan, tmp_path):
+    result = run_plan(plan, directory=tmp_path)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["key"] == plan.key() and manifest["n_runs"] == 7
+    assert manifest["n_chunks"] == 4
+    assert sorted(p.name for p in (tmp_path / "parts").iterdir()) == [
+        f"part-{i:05d}.parquet" for i in range(4)]
+    table = pd.read_parquet(tmp_path / "runs.parquet")
+    pd.testing.assert_frame_equal(table, result.table)
+    assert table["run"].tolist() == list(range(7))
+    assert {"plant.link.tip_mass", "seed", "sample", "e_p_deg", "status"} <= set(table.columns)
+    assert json.loads((tmp_path / "summary.json").read_text())["n_runs"] == 7
+    assert not list(tmp_path.rglob("*.tmp"))  # no temporary file left behind
+
+
+def test_resume_keeps_finished_chunks_and_equals_a_full_run(plan, tmp_path, monkeypatch):
+    full = run_plan(plan).table
+    calls = []
+    real = runner.run_chunk
+
+    def dying(base, variants, start, **kw):
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # stands for a kill after two chunks
+        calls.append(start)
+        return real(base, variants, start, **kw)
+
+    monkeypatch.setattr(runner, "run_chunk", dying)
+    with pytest.raises(KeyboardInterrupt):
+        run_plan(plan, directory=tmp_path)
+    parts = sorted((tmp_path / "parts").iterdir())
+    assert len(parts) == 2 and not (tmp_path / "runs.parquet").exists()
+    stamps = {p.name: p.stat().st_mtime_ns for p in parts}
+    partial = read_table(tmp_path)
+    assert len(partial) == 4
+
+    monkeypatch.setattr(runner, "run_chunk", real)
+    resumed = run_plan(plan, directory=tmp_path)
+    assert resumed.resumed_chunks == 2 and resumed.computed_chunks == 2
+    for p in parts:
+        assert p.stat().st_mtime_ns == stamps[p.name]  # not redone
+    pd.testing.assert_frame_equal(resumed.table, full, check_exact=True)
+    again = run_plan(plan, directory=tmp_path)
+    assert again.computed_chunks == 0
+    pd.testing.assert_frame_equal(again.table, full, check_exact=True)
+
+
+def test_another_study_in_the_same_directory_is_refused(plan, short_base, tmp_path):
+    run_plan(plan, directory=tmp_path)
+    other = mc_plan(short_base, DISTS, samples=7, seed=12, chunk_size=2)
+    assert other.key() != plan.key()
+    with pytest.raises(ParameterError, match="holds another study"):
+        run_plan(other, directory=tmp_path)
+
+
+def test_a_diverging_run_is_a_row_not_a_crash(short_base, tmp_path):
+    from flexarm.studies.sweep import sweep_plan
+
+    plan = sweep_plan(short_base, ["sim.divergence_angle=0.2,100.0"])
+    table = run_plan(plan, directory=tmp_path).table
+    assert table["status"].tolist() == ["diverged", "completed"]
+    assert table["failure_time_s"][0] > 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["fractions"]["diverged"] == 0.5
+    assert summary["not_completed"][0]["status"] == "diverged"
+
+
+def test_traces_go_to_netcdf(short_base, tmp_path):
+    import xarray as xr
+
+    from flexarm.studies.sweep import sweep_plan
+
+    plan = sweep_plan(short_base, ["controller.observer=true,false"], traces=True)
+    result = run_plan(plan, directory=tmp_path)
+    with xr.open_dataset(tmp_path / "traces" / "part-00000.nc", engine="h5netcdf") as ds:
+        assert ds.sizes == {"run": 2, "time": short_base.sim.n_ticks + 1}
+        assert float(ds["contact_force"].isel(run=0, time=-1)) == pytest.approx(
+            float(result.table["force_final_N"][0]), rel=1e-12)
+    resumed = run_plan(plan, directory=tmp_path)
+    assert resumed.computed_chunks == 0 and resumed.traces.sizes["run"] == 2
+
+
+def test_bad_workers_is_named(plan):
+    with pytest.raises(ParameterError, match="workers = 0"):
+        run_plan(plan, workers=0)
+
+
+def test_resume_with_other_code_is_refused(plan, tmp_path):
+    run_plan(plan, directory=tmp_path)
+    path = tmp_path / "manifest.json"
+    manifest = json.loads(path.read_text())
+    assert manifest["code"] == runner._code_hash()
+    manifest["code"] = "0123456789abcdef"
+    path.write_text(json.dumps(manifest))
+    with pytest.raises(ParameterError, match="other flexarm code"):
+        run_plan(plan, directory=tmp_path)
