@@ -118,3 +118,13 @@ def test_unknown_study_and_short_duration_are_named():
         run_paper_study("weight")
     with pytest.raises(ParameterError, match=r"duration = 3\.0"):
         run_paper_study("payload", duration=3.0)
+
+
+def test_payload_deviation_is_split_into_ramp_and_approach(reports):
+    """The 2.29° of §6.3 builds up near the surface: 0.25 s before contact it is ≈ 1.0°."""
+    t = reports["payload"].table
+    pert = t[t["run"] != t["nominal_run"]]
+    early = pert["free_deviation_early_deg"].max()
+    assert early == pytest.approx(1.009, abs=0.01)
+    assert early < pert["free_deviation_deg"].max()
+    assert any("0.25 s before the first contact" in n for n in reports["payload"].notes)

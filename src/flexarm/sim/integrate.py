@@ -9,7 +9,32 @@ state at the event is the integrator's own state there, not an interpolation.
 from __future__ import annotations
 
 from .._jit import njit
-from ..plant.layout import NEV
+from ..plant.layout import (
+    MODE_CONTACT,
+    MODE_SLIP,
+    NEV,
+    P_BILATERAL,
+    P_C,
+    P_GC,
+    P_J,
+    P_K,
+    P_KE,
+    P_KIND,
+    P_L,
+    P_LAM,
+    P_M,
+    P_MI11,
+    P_MI12,
+    P_MI21,
+    P_MI22,
+    P_N,
+    P_STICK_LAW,
+    P_TAU,
+    P_THE,
+    P_V,
+    P_VE,
+    PLANT_LUMPED,
+)
 from ..plant.model import apply_event, event_values, rhs
 
 #: Event location stops when the bracket is shorter than this [s].
@@ -75,6 +100,296 @@ def _locate(ev, x, mode, u, p, h, g_lo, g_hi, w, g):
     return hi
 
 
+# ---------------------------------------------------------------------------------------
+# The lumped plant's hot path: the same arithmetic as plant/lumped.py (rhs, event_values)
+# operation for operation — so bit for bit the same numbers — with the state in local
+# scalars instead of work-array rows, the parameter products hoisted out of the RK4 stages
+# (each formed exactly as lumped.py forms it, so the hoisting is exact) and the link
+# outputs at a step's end shared by its event test and the next step's first stage.
+# Any other plant kind goes through the generic functions of plant/model.py.
+
+
+@njit(cache=True)
+def _lumped_consts(p, u):
+    """Parameter products of lumped.rhs / event_values, formed as lumped.py forms them."""
+    m = p[P_M]
+    l = p[P_L]
+    c = p[P_C]
+    tau = p[P_TAU]
+    ke = p[P_KE]
+    ve = p[P_VE]
+    lam = p[P_LAM]
+    n = p[P_N]
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    drive = p[P_K] * n * u  # K n u of motor_accel and stick_margin
+    return (m * l * l,  # 0 m l²
+            c,  # 1
+            tau,  # 2
+            k2,  # 3 2c/l
+            k2 * tau,  # 4
+            ke * l3,  # 5 k_e λ³l
+            3.0 - lam,  # 6
+            ke * lam * l,  # 7
+            ve * lam * l,  # 8
+            lam * l,  # 9
+            p[P_THE],  # 10
+            p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22],  # 11..14
+            0.5 * lam * (3.0 - lam),  # 15 free-shape factor
+            ke,  # 16
+            ve,  # 17
+            drive,  # 18
+            p[P_V] * n * n,  # 19
+            p[P_GC],  # 20
+            p[P_J] * n * n,  # 21
+            p[P_BILATERAL],  # 22
+            p[P_STICK_LAW])  # 23
+
+
+@njit(cache=True, inline="always")
+def _lumped_link(x0, x1, x2, x3, x4, contact, C):
+    """(θ̈t, θ̇c, F_e, Γ_l): lumped.link_outputs."""
+    if contact:
+        dc = C[5] * (x4 - C[10])
+        n1 = C[3] * (x0 - x4) + C[4] * x1 - 2.0 * dc
+        n2 = C[3] * ((x0 - x2) + C[2] * (x1 - x3)) - C[6] * dc
+        ddtht = C[11] * n1 + C[12] * n2
+        dthc = C[13] * n1 + C[14] * n2
+        fe = C[7] * (x4 - C[10]) + C[8] * dthc
+        gl = C[0] * ddtht + C[9] * fe
+        return ddtht, dthc, fe, gl
+    tau = C[2]
+    gl = C[1] * ((x0 - x2) + tau * (x1 - x3))
+    ddtht = gl / C[0]
+    dthc = x1 + C[15] * (x3 - x1)
+    if tau > 0.0:
+        dthc = dthc - (x4 - (x0 + C[15] * (x2 - x0))) / tau
+    return ddtht, dthc, 0.0, gl
+
+
+@njit(cache=True, inline="always")
+def _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl):
+    """ẋ of lumped.rhs from the link outputs."""
+    if slip != 0:
+        d0 = x1
+        d1 = (C[18] - C[19] * x1 - C[20] * slip - gl) / C[21]
+    else:
+        d0 = 0.0
+        d1 = 0.0
+    if contact:
+        d5 = dthc
+    else:
+        d5 = -x5 * C[16] / C[17]
+    return d0, d1, x3, ddtht, dthc, d5
+
+
+@njit(cache=True, inline="always")
+def _lumped_rhs(x0, x1, x2, x3, x4, x5, contact, slip, C):
+    ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+    return _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl)
+
+
+@njit(cache=True, inline="always")
+def _lumped_events(x1, x4, x5, contact, slip, C, fe, gl):
+    """lumped.event_values from the link outputs."""
+    g0 = 1.0
+    g1 = 1.0
+    g2 = 1.0
+    g3 = 1.0
+    if contact == 0:
+        g0 = C[10] + x5 - x4
+    elif C[22] == 0.0:
+        g1 = fe
+    if C[20] > 0.0:
+        if slip != 0:
+            g2 = slip * x1
+        else:
+            drive = C[18]
+            net = abs(drive - gl)
+            if C[23] == 1.0:
+                g3 = C[20] - min(abs(drive), net)
+            else:
+                g3 = C[20] - net
+    return g0, g1, g2, g3
+
+
+@njit(cache=True, inline="always")
+def _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5, contact, slip, C, h):
+    """rk4_step with the first stage (a0..a5 = f(x)) given."""
+    hh = 0.5 * h
+    b0, b1, b2, b3, b4, b5 = _lumped_rhs(x0 + hh * a0, x1 + hh * a1, x2 + hh * a2,
+                                         x3 + hh * a3, x4 + hh * a4, x5 + hh * a5,
+                                         contact, slip, C)
+    c0, c1, c2, c3, c4, c5 = _lumped_rhs(x0 + hh * b0, x1 + hh * b1, x2 + hh * b2,
+                                         x3 + hh * b3, x4 + hh * b4, x5 + hh * b5,
+                                         contact, slip, C)
+    d0, d1, d2, d3, d4, d5 = _lumped_rhs(x0 + h * c0, x1 + h * c1, x2 + h * c2,
+                                         x3 + h * c3, x4 + h * c4, x5 + h * c5,
+                                         contact, slip, C)
+    h6 = h / 6.0
+    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+            x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+            x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
+            x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
+            x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4),
+            x5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5))
+
+
+@njit(cache=True, inline="always")
+def _pick(i, g0, g1, g2, g3):
+    if i == 0:
+        return g0
+    if i == 1:
+        return g1
+    if i == 2:
+        return g2
+    return g3
+
+
+@njit(cache=True)
+def _lumped_locate(ev, x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5, contact, slip, C, h,
+                   g_lo, g_hi):
+    """_locate for the lumped plant (a0..a5 = f(x) at the bracket start)."""
+    lo = 0.0
+    hi = h
+    side = 0
+    for _ in range(100):
+        if hi - lo <= EVENT_TIME_TOL:
+            break
+        tm = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        if not (lo < tm < hi):
+            tm = 0.5 * (lo + hi)
+        y0, y1, y2, y3, y4, y5 = _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5,
+                                             contact, slip, C, tm)
+        ddtht, dthc, fe, gl = _lumped_link(y0, y1, y2, y3, y4, contact, C)
+        e0, e1, e2, e3 = _lumped_events(y1, y4, y5, contact, slip, C, fe, gl)
+        gm = _pick(ev, e0, e1, e2, e3)
+        if gm > 0.0:
+            lo = tm
+            g_lo = gm
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+        else:
+            hi = tm
+            g_hi = gm
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+            if gm == 0.0:
+                break
+    return hi
+
+
+@njit(cache=True)
+def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_ev):
+    """:func:`advance` for the lumped plant (same steps, same numbers)."""
+    C = _lumped_consts(p, u)
+    h = dt / nsub
+    x0 = x[0]
+    x1 = x[1]
+    x2 = x[2]
+    x3 = x[3]
+    x4 = x[4]
+    x5 = x[5]
+    contact = mode[MODE_CONTACT]
+    slip = mode[MODE_SLIP]
+    tol0 = tol[0]
+    tol1 = tol[1]
+    tol2 = tol[2]
+    tol3 = tol[3]
+    count = 0
+    # link outputs at the current state: its events and the first RK4 stage
+    ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+    g00, g01, g02, g03 = _lumped_events(x1, x4, x5, contact, slip, C, fe, gl)
+    a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl)
+    rc = 0
+    for j in range(nsub):
+        ta = t0 + j * h
+        done = 0.0
+        while True:
+            rem = h - done
+            y0, y1, y2, y3, y4, y5 = _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4,
+                                                 a5, contact, slip, C, rem)
+            ddtht, dthc, fe, gl = _lumped_link(y0, y1, y2, y3, y4, contact, C)
+            g10, g11, g12, g13 = _lumped_events(y1, y4, y5, contact, slip, C, fe, gl)
+            first = -1
+            tfirst = rem
+            for i in range(NEV):
+                if i == 0:
+                    ga, gb, ti = g00, g10, tol0
+                elif i == 1:
+                    ga, gb, ti = g01, g11, tol1
+                elif i == 2:
+                    ga, gb, ti = g02, g12, tol2
+                else:
+                    ga, gb, ti = g03, g13, tol3
+                if gb <= 0.0 and (ga > 0.0 or gb < -ti):
+                    if ga >= 0.0:
+                        tau = _lumped_locate(i, x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4,
+                                             a5, contact, slip, C, rem, ga, gb)
+                    else:
+                        tau = 0.0
+                    if first == -1 or tau < tfirst:
+                        first = i
+                        tfirst = tau
+            if first == -1:
+                x0, x1, x2, x3, x4, x5 = y0, y1, y2, y3, y4, y5
+                g00, g01, g02, g03 = g10, g11, g12, g13
+                a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht,
+                                                       dthc, gl)
+                break
+            if tfirst > 0.0:
+                x0, x1, x2, x3, x4, x5 = _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3,
+                                                     a4, a5, contact, slip, C, tfirst)
+            x[0] = x0
+            x[1] = x1
+            x[2] = x2
+            x[3] = x3
+            x[4] = x4
+            x[5] = x5
+            mode[MODE_CONTACT] = contact
+            mode[MODE_SLIP] = slip
+            apply_event(first, x, mode, u, p)
+            x0 = x[0]
+            x1 = x[1]
+            x2 = x[2]
+            x3 = x[3]
+            x4 = x[4]
+            x5 = x[5]
+            contact = mode[MODE_CONTACT]
+            slip = mode[MODE_SLIP]
+            ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+            g00, g01, g02, g03 = _lumped_events(x1, x4, x5, contact, slip, C, fe, gl)
+            a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc,
+                                                   gl)
+            k = n_ev[0]
+            if k < ev_t.shape[0]:
+                ev_t[k] = ta + done + tfirst
+                ev_code[k] = first
+                n_ev[0] = k + 1
+            else:
+                n_ev[1] += 1
+            count += 1
+            if count > max_ev:
+                rc = 1
+                break
+            done += tfirst
+            if h - done <= 1e-15 * h:
+                break
+        if rc:
+            break
+    x[0] = x0
+    x[1] = x1
+    x[2] = x2
+    x[3] = x3
+    x[4] = x4
+    x[5] = x5
+    mode[MODE_CONTACT] = contact
+    mode[MODE_SLIP] = slip
+    return rc
+
+
 @njit(cache=True)
 def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev):
     """Integrate the plant over [t0, t0 + dt] with input u held, locating events.
@@ -85,6 +400,8 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
     is applied late. Returns 0, or 1 when more than ``max_ev`` events occurred
     within this interval (a Zeno-like cascade).
     """
+    if p[P_KIND] == PLANT_LUMPED:
+        return _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_ev)
     h = dt / nsub
     g0 = g[0]
     g1 = g[1]

@@ -166,12 +166,16 @@ def _nominal_of(table, study: PaperStudy) -> dict[int, int]:
     return out
 
 
-def _free_deviation(traces, table, run: int, nominal: int) -> float:
-    """max |θt − θt,nominal| [deg] before the first contact of either run."""
+#: the "early" deviation stops this long before the first contact [s]
+EARLY_MARGIN = 0.25
+
+
+def _free_deviation(traces, table, run: int, nominal: int, margin: float = 0.0) -> float:
+    """max |θt − θt,nominal| [deg] before the first contact of either run (minus ``margin``)."""
     t = np.asarray(traces["time"])
     tc = table.set_index("run")["t_contact_s"]
     ends = [float(tc[r]) for r in (run, nominal) if math.isfinite(float(tc[r]))]
-    end = min(ends) if ends else np.inf
+    end = (min(ends) if ends else np.inf) - margin
     a = np.asarray(traces["tip_angle"].sel(run=run))
     b = np.asarray(traces["tip_angle"].sel(run=nominal))
     mask = (t < end) & np.isfinite(a) & np.isfinite(b)
@@ -187,6 +191,9 @@ def _add_measures(table, traces, study: PaperStudy):
     table["free_deviation_deg"] = [
         _free_deviation(traces, table, int(r), nominal[int(r)]) if traces is not None
         else float("nan") for r in table["run"]]
+    table["free_deviation_early_deg"] = [
+        _free_deviation(traces, table, int(r), nominal[int(r)], EARLY_MARGIN)
+        if traces is not None else float("nan") for r in table["run"]]
     table["force_error_abs_pct"] = table["force_error_final_pct"].abs()
     ff = table.set_index("run")["force_final_N"]
     fd = table.get("controller.desired_force")
@@ -318,8 +325,27 @@ def _restricted_deviation_claim(study: PaperStudy, table, paper_value: float) ->
                  tolerance=f"±{VALUE_TOL:.0%} of the paper's value", reason=why)
 
 
+def _early_note(table) -> str:
+    """Where the free-motion deviation comes from: the ramp, or the last instants before impact."""
+    pert = table[table["run"] != table["nominal_run"]]
+    early = pert["free_deviation_early_deg"].to_numpy(dtype=float)
+    if not early.size or not np.isfinite(early).any():
+        return ""
+    k = int(np.nanargmax(early))
+    return (f"up to {EARLY_MARGIN:g} s before the first contact the largest deviation is "
+            f"{early[k]:.3f}° ({pert['label'].iloc[k]}), against the maximum "
+            f"{np.nanmax(pert['free_deviation_deg'].to_numpy(dtype=float)):.3f}° up to the "
+            "contact itself: the controller servoes Block III's fictitious tip, computed with "
+            "the nominal model, not the real tip, so the perturbed arm's tip error is not under "
+            "feedback and grows as the arm nears the surface")
+
+
 def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
     notes = _status_note(table)
+    if study.name in ("payload", "motor", "payload-motor"):
+        note = _early_note(table)
+        if note:
+            notes.append(note)
     if study.name == "environment":
         pert = table[table["run"] != table["nominal_run"]]
         done = pert["status"] == "completed"
