@@ -75,7 +75,7 @@ def main() -> int:
     t_full, r_full = _time_case("paper-08: fictitious arm + impedance + APIDSMC + DO",
                                 scenario.plant, scenario.controller, scenario.sim, runs)
 
-    for label, t, ratio in (("PD", t_pd, r_pd), ("paper-08", t_full, r_full)):
+    for label, ratio in (("PD", r_pd), ("paper-08", r_full)):
         ok_ratio = ratio >= TARGET_RATIO
         print(f"{label:9s} target ratio >= {TARGET_RATIO:g}x : "
               f"{'MET' if ok_ratio else 'NOT MET'} ({ratio:,.0f}x)")

@@ -191,7 +191,9 @@ def test_range_is_stated():
 
 
 def test_objects_are_frozen_and_replace_revalidates():
-    with pytest.raises(Exception):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="frozen"):
         BASE.link.stiffness = 1.0  # type: ignore[misc]
     assert BASE.link.replace(stiffness=100.0).stiffness == 100.0
     assert BASE.link.stiffness == pytest.approx(2.51 * G)  # original untouched

@@ -1,4 +1,5 @@
-"""flexarm — simulation and control of single-link flexible manipulators touching their environment."""
+"""flexarm — simulation and control of single-link flexible manipulators touching their
+environment."""
 
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version

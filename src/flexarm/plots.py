@@ -85,7 +85,8 @@ def _response(axes, runs, name):
                  label="θd (desired)")
     F_d = getattr(ref.controller, "desired_force", None)
     if F_d is not None:
-        axes[1].plot(t0[[0, -1]], [F_d, F_d], "--", color=ref_color, lw=1.2, label=f"F_d = {F_d:g} N")
+        axes[1].plot(t0[[0, -1]], [F_d, F_d], "--", color=ref_color, lw=1.2,
+                     label=f"F_d = {F_d:g} N")
     u_sat = ref.plant.motor.saturation_voltage
     for level in (u_sat, -u_sat):
         axes[4].axhline(level, color="0.6", lw=0.8, ls=":")
@@ -121,7 +122,8 @@ def _gains(axes, runs, name):
             ax.plot(result.t, result[key], color=color, lw=1.0, label=label or key)
     for ax, key in zip(axes, ("K_P [1/s²]", "K_I [1/s³]", "K_D [1/s]"), strict=False):
         ax.set_ylabel(key)
-    _label_panels(axes, zip("abc", ("K_P convergence", "K_I convergence", "K_D convergence"), strict=False))
+    _label_panels(axes, zip("abc", ("K_P convergence", "K_I convergence", "K_D convergence"),
+                            strict=False))
     if len(runs) > 1:
         axes[0].legend(loc="best", fontsize=8)
     return fig

@@ -47,7 +47,8 @@ def synthetic(*, track_deg=0.0, force=20.0, u=0.0, u_cmd=None, lam=0.8, events=(
     controller = SimpleNamespace(desired_force=desired_force, trajectory=PaperTrajectory())
     return SimulationResult(
         signals=sig, internals=internals, events=tuple(Event(*e) for e in events),
-        status=status, message="synthetic", plant=plant_preset("paper", contact_ratio=contact_ratio),
+        status=status, message="synthetic",
+        plant=plant_preset("paper", contact_ratio=contact_ratio),
         settings=SimSettings(sample_time=T, duration=T_F), controller=controller,
         method="synthetic", substeps=1, final_state=np.zeros(5))
 

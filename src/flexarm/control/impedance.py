@@ -23,7 +23,8 @@ def check_target_stiffness(force, ke, lam_min, l, theta_d, theta_e) -> None:
     margin = ke * lam_min * l * (theta_d - theta_e)
     if not margin > force:
         raise ParameterError(
-            f"impedance: eq. (23) has no positive stiffness: k_e·λ_min·l·(θd − θe) = {margin:.6g} N "
+            f"impedance: eq. (23) has no positive stiffness: "
+            f"k_e·λ_min·l·(θd − θe) = {margin:.6g} N "
             f"must exceed desired_force = {force!r} N (λ_min = {lam_min!r}, θd = {theta_d!r} rad, "
             f"θe = {theta_e!r} rad); lower the force, raise θd or lower λ_min"
         )
