@@ -89,3 +89,16 @@ def test_gain_bound_is_inactive_when_gains_stay_below_it(base):
     assert m == base[1]
     _, tight = _run("controller.gain_bound=5.0")
     assert tight != base[1]
+
+
+def test_no_coulomb_level_reproduces_the_papers_no_do_row():
+    """The report's claim: Table III's baseline (e_p 0.652°, e_f 0.806 N) needs a Γ_c at which
+    our baseline already loses the force (e_p ≥ 0.65° only from Γ_c ≈ 1.9 N·m, e_f ≈ 18 N)."""
+    base = apply_overrides(BASE, ["controller.observer=false"])
+    found = []
+    for gc in (1.0, 1.3, 1.6, 1.9, 2.0):
+        s = apply_overrides(base, [f"plant.friction.coulomb_torque={gc}"])
+        m = scenario_metrics(s, run_scenario(s)).to_dict()
+        found.append((gc, m["e_p_deg"], m["e_f_N"]))
+        assert not (m["e_p_deg"] > 0.5 and m["e_f_N"] < 2.0), (gc, m)
+    assert max(ep for _, ep, _ in found) > 0.65                           # 0.88° at 2.0

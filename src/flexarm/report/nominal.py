@@ -25,7 +25,9 @@ _TABLE_III_LABELS = {"e_p_deg": ("e_p", "deg"), "e_f_N": ("e_f", "N"), "rmse": (
 _GAMMA_C_REASON = ("Γ_c is not given by the paper (we use 1 N·m, spec §2) and the no-DO baseline "
                    "is very sensitive to it (spec §7: above about 1.5 N·m it falls into a "
                    "saturated limit cycle); the paper's 7.9 V RMSV without DO suggests a run "
-                   "near saturation")
+                   "near saturation. No single Γ_c reproduces the whole row: sweeping Γ_c over "
+                   "1.0–2.0 N·m at λ = 0.8, e_p reaches 0.65° only at Γ_c ≈ 1.9 N·m, where the "
+                   "run saturates and loses the contact force (e_f ≈ 18 N, not 0.81 N)")
 
 
 def _rel(ours: float, paper: float) -> float:
