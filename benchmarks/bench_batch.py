@@ -33,18 +33,28 @@ TARGET_RUNS_PER_S = 2000.0
 #: control/apidsmc.py, control/impedance.py, sim/online_metrics.py (contact mode, the
 #: mode of 70 % of the paper run; free motion is a few % cheaper)
 FLOPS = {
-    # link_contact_minv: l3 (3), k2 (2), dc (3), n1 (7), n2 (8), θ̈t, θ̇c (6), F_e (8), Γ_l (6)
+    # lumped.link_contact_minv (measurement, fict_outputs): l3 (3), k2 (2), dc (3), n1 (7),
+    # n2 (8), θ̈t, θ̇c (6), F_e (8), Γ_l (6)
     "link_outputs": 43,
-    # link_outputs + motor_accel (12: K n u, v n² θ̇m, Γ_c slip, 3 sums, ÷ J n²)
-    "plant_rhs": 55,
-    # 4 rhs + 3 stages × 6 states × 3 + final 6 × 7 + h/6
-    "plant_rk4": 4 * 55 + 3 * 6 * 3 + 6 * 7 + 1,
-    # event_values: link_outputs + the gap/force/stick tests
-    "plant_events": 45,
-    # fictitious arm, per sub-step: RK4 of 4 states (4 × 46 + 4 × 16 + 10) + 2 event tests
-    "fict_substep": 4 * 46 + 4 * 16 + 10 + 2 * 46,
-    # per sample: M⁻¹ (25), sub-step count (25), outputs (43), eq. (24) (3)
-    "fict_per_tick": 25 + 25 + 43 + 3,
+    # lumped.link_outputs_k (RK4 stages, events): the products hoisted out (link_consts,
+    # once per sample): dc (2), n1 (6), n2 (7), θ̈t, θ̇c (6), F_e (4), Γ_l (3)
+    "link_outputs_k": 28,
+    # link_outputs_k + motor_accel with K n u, v n², J n² hoisted (6: v n² θ̇m, Γ_c slip,
+    # 3 sums, ÷ J n²)
+    "plant_rhs": 28 + 6,
+    # 3 rhs (the first stage comes from the previous step's event evaluation) + 3 stages ×
+    # 6 states × 2 + final 6 × 7 + h/2, h/6
+    "plant_rk4": 3 * 34 + 3 * 6 * 2 + 6 * 7 + 2,
+    # events at a step's end: link_outputs_k + the gap/force/stick tests + the motor part
+    # of the next step's first stage
+    "plant_events": 28 + 3 + 6,
+    # fictitious arm, per sub-step: 3 stage evaluations (3 × 28 + ṡ 1), one link evaluation
+    # shared by the first stage and the start event (28), the end event (28), θm at the
+    # stages (3), 3 stages × 4 × 2, final 4 × 7 + 2, t_a, θm(t_a) (4)
+    "fict_substep": 3 * 29 + 28 + 28 + 3 + 3 * 4 * 2 + 4 * 7 + 2 + 4,
+    # per sample: link_consts (12), M⁻¹ (25) and sub-step count (25) (cached while λ̂ holds;
+    # in contact eq. 24 moves λ̂ every sample, so counted), outputs (43), eq. (24) (3)
+    "fict_per_tick": 12 + 25 + 25 + 43 + 3,
     # Blocks II + IV: k_p (8), θd (5), impedance ε̈ (8), a, b, z (17), errors and σ (12),
     # u_PID, u_s, u_n (25), DO and gain updates (27), E (2), impedance RK4 (52)
     "controller": 8 + 5 + 8 + 17 + 12 + 25 + 27 + 2 + 52,

@@ -16,18 +16,7 @@ import os
 from pathlib import Path
 
 import numba
-from numba import njit as _numba_njit
-from numba import prange  # noqa: F401  (re-exported)
-
-
-def njit(*args, **options):
-    """``numba.njit`` with ``error_model="numpy"``: a division by zero gives inf/NaN (caught
-    by the kernel's divergence check) instead of a branch-and-raise on every division of
-    the hot loop. Same call forms as ``numba.njit``."""
-    options.setdefault("error_model", "numpy")
-    if args and callable(args[0]):
-        return _numba_njit(**options)(args[0])
-    return _numba_njit(*args, **options)
+from numba import njit, prange  # noqa: F401  (re-exported)
 
 
 def _source_hash() -> str:

@@ -34,6 +34,7 @@ from ..estimation.fictitious_arm import (
     fict_advance,
     fict_matrix_inverse,
     fict_outputs,
+    fict_substeps,
     update_contact_ratio,
 )
 from ..params import PlantParams, preset_table
@@ -78,7 +79,10 @@ F_ESTIMATE, F_SENSOR = 0, 1
 # ---- state vector layout
 (S_E, S_KP, S_KI, S_KD, S_DHAT, S_EPS, S_DEPS, S_LAM, S_THM_PREV, S_STARTED) = range(10)
 S_F = 10  # fictitious-arm state (NF slots)
-S_W = S_F + NF  # work space of the fictitious arm's integrator (3·NF slots)
+S_W = S_F + NF  # cache of the fictitious arm at one λ̂ (3·NF slots, 6 used):
+S_C_LAM = S_W  # the λ̂ it holds for (0: none yet; λ̂ > 0 always)
+S_C_NSUB = S_W + 1  # fict_substeps at that λ̂
+S_C_MI = S_W + 2  # M⁻¹ of eq. (13) at that λ̂ (4 slots)
 NCS = S_W + 3 * NF
 
 INTERNALS = (
@@ -113,9 +117,17 @@ def apidsmc_step(k, t, y, cp, cs, out):
         cs[S_LAM] = cp[C_LAM0]
     lam = cs[S_LAM]
     # ---- Block III: fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24)
-    mi = fict_matrix_inverse(pn, lam)
+    if cs[S_C_LAM] != lam:  # λ̂ moved: M⁻¹ and the sub-step count at the new λ̂
+        i11, i12, i21, i22 = fict_matrix_inverse(pn, lam)
+        cs[S_C_MI] = i11
+        cs[S_C_MI + 1] = i12
+        cs[S_C_MI + 2] = i21
+        cs[S_C_MI + 3] = i22
+        cs[S_C_NSUB] = fict_substeps(pn, lam, T)
+        cs[S_C_LAM] = lam
+    mi = (cs[S_C_MI], cs[S_C_MI + 1], cs[S_C_MI + 2], cs[S_C_MI + 3])
     if k > 0:
-        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, mi, cs[S_W:S_W + 3 * NF].reshape((3, NF)))
+        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, mi, int(cs[S_C_NSUB]))
     dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
     ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, pn, lam, mi)
     if f[F_CONTACT] > 0.5:

@@ -20,19 +20,19 @@ PD_NP = 2 + NTRAJ
 PD_INTERNALS = ("theta_ref", "error")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hold_step(k, t, y, cp, cs, out):
     """u = cp[0] at every sample."""
     return cp[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tick_step(k, t, y, cp, cs, out):
     """u_k = cp[0]·k: the sample-and-hold convention test."""
     return cp[0] * k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pd_step(k, t, y, cp, cs, out):
     """u = k_p (θd − θm) + k_d (θ̇d − θ̇m) on the motor angle."""
     thd, dthd, ddthd = trajectory(cp[PD_TRAJ:PD_TRAJ + NTRAJ], t)

@@ -13,7 +13,7 @@ from .basic import hold_step, pd_step, tick_step
 from .kinds import CTRL_APIDSMC, CTRL_PD, CTRL_TICK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_step(kind, k, t, y, cp, cs, out):
     if kind == CTRL_APIDSMC:
         return apidsmc_step(k, t, y, cp, cs, out)

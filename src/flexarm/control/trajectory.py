@@ -14,10 +14,13 @@ kind    name            parameters (SI)
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 
 from .._jit import njit
+from .._validation import Frozen
 
 NTRAJ = 5
 TRAJ_CONSTANT = 0
@@ -27,7 +30,7 @@ TRAJ_RAMP = 2
 _D2R = math.pi / 180.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def trajectory(tr, t):
     """(θd, θ̇d, θ̈d) at time t."""
     kind = int(tr[0])
@@ -75,11 +78,6 @@ def ramp(start: float, end: float, t_start: float, t_end: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- specs
-from typing import Literal
-
-from pydantic import Field, model_validator
-
-from .._validation import Frozen
 
 
 class ConstantTrajectory(Frozen):

@@ -20,8 +20,10 @@ from ..plant.lumped import (
     contact_matrix_inverse,
     contact_stiff_rate,
     free_contact_rate,
+    link_consts,
     link_contact_minv,
     link_free,
+    link_outputs_k,
 )
 
 F_THT, F_DTHT, F_THC, F_S, F_CONTACT = range(5)
@@ -117,18 +119,58 @@ def fict_substeps(pn, lam, T):
     return min(max(n, 1), FICT_MAX_SUBSTEPS)
 
 
+@njit(cache=True, inline="always")
+def _fict_d(tht, dtht, thc, fs, contact, thm, dthm, C):
+    """_fict_deriv on scalars: (θ̇t, θ̈t, θ̇c, ṡ) and F̂e."""
+    ddtht, dthc, fe, gl = link_outputs_k(thm, dthm, tht, dtht, thc, contact, C)
+    if contact:
+        ds = dthc
+    else:
+        ds = -fs * C[16] / C[17]
+    return dtht, ddtht, dthc, ds
+
+
+@njit(cache=True, inline="always")
+def _fict_rk4s(f0, f1, f2, f3, a1, b1, c1, d1, contact, thm0, dthm, h, C):
+    """_fict_rk4 on scalars, its first stage (a1, b1, c1, d1) given."""
+    hh = 0.5 * h
+    thm_m = thm0 + hh * dthm
+    a2, b2, c2, d2 = _fict_d(f0 + hh * a1, f1 + hh * b1, f2 + hh * c1, f3 + hh * d1,
+                             contact, thm_m, dthm, C)
+    a3, b3, c3, d3 = _fict_d(f0 + hh * a2, f1 + hh * b2, f2 + hh * c2, f3 + hh * d2,
+                             contact, thm_m, dthm, C)
+    a4, b4, c4, d4 = _fict_d(f0 + h * a3, f1 + h * b3, f2 + h * c3, f3 + h * d3,
+                             contact, thm0 + h * dthm, dthm, C)
+    h6 = h / 6.0
+    return (f0 + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+            f1 + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            f2 + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
+            f3 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
+
+
 @njit(cache=True)
-def fict_advance(f, thm0, thm1, T, pn, lam, mi, w):
+def fict_advance(f, thm0, thm1, T, pn, lam, mi, nsub):
     """Advance the fictitious arm over one sample, θm going linearly thm0 → thm1.
 
     Contact start/separation are located by bisection on the step length.
-    Returns the number of mode switches. ``w`` is a (3, NF) work array.
+    Returns the number of mode switches. ``nsub`` = :func:`fict_substeps` at λ̂ and
+    ``mi`` = M⁻¹ at λ̂ (both cached by the caller while λ̂ holds). The state stays in
+    local scalars; the event function at a step's start and the step's first RK4 stage
+    share one evaluation of the link (the same numbers as :func:`_fict_event` and
+    :func:`_fict_rk4`).
     """
+    C = link_consts(pn[P_M], pn[P_L], pn[P_C], pn[P_TAU], pn[P_KE], pn[P_VE], pn[P_THE], lam,
+                    mi[0], mi[1], mi[2], mi[3])
+    the = pn[P_THE]
+    bilateral = pn[P_BILATERAL]
+    tau0 = pn[P_TAU] == 0.0
     dthm = (thm1 - thm0) / T
-    nsub = fict_substeps(pn, lam, T)
     h = T / nsub
-    f1 = w[0]
-    ft = w[1]
+    f0 = f[F_THT]
+    f1 = f[F_DTHT]
+    f2 = f[F_THC]
+    f3 = f[F_S]
+    contact = f[F_CONTACT] > 0.5
     switches = 0
     for j in range(nsub):
         done = 0.0
@@ -136,12 +178,32 @@ def fict_advance(f, thm0, thm1, T, pn, lam, mi, w):
             rem = h - done
             t_a = j * h + done
             thm_a = thm0 + dthm * t_a
-            g0 = _fict_event(f, thm_a, dthm, pn, lam, mi)
-            _fict_rk4(f, thm_a, dthm, rem, pn, lam, mi, f1)
-            g1 = _fict_event(f1, thm_a + dthm * rem, dthm, pn, lam, mi)
+            # first stage and g0 from one link evaluation at (f, θm(t_a))
+            ddtht, dthc, fe, gl = link_outputs_k(thm_a, dthm, f0, f1, f2, contact, C)
+            if contact:
+                a1 = f1
+                b1 = ddtht
+                c1 = dthc
+                d1 = dthc
+                g0 = 1.0 if bilateral != 0.0 else fe
+            else:
+                a1 = f1
+                b1 = ddtht
+                c1 = dthc
+                d1 = -f3 * C[16] / C[17]
+                g0 = the + f3 - f2
+            e0, e1, e2, e3 = _fict_rk4s(f0, f1, f2, f3, a1, b1, c1, d1, contact, thm_a, dthm,
+                                        rem, C)
+            if contact:
+                if bilateral != 0.0:
+                    g1 = 1.0
+                else:
+                    q0, q1, g1, q3 = link_outputs_k(thm_a + dthm * rem, dthm, e0, e1, e2,
+                                                    contact, C)
+            else:
+                g1 = the + e3 - e2
             if not (g1 <= 0.0 and (g0 > 0.0 or g1 < -1e-10)):
-                for i in range(NF):
-                    f[i] = f1[i]
+                f0, f1, f2, f3 = e0, e1, e2, e3
                 break
             lo = 0.0
             hi = rem
@@ -150,22 +212,44 @@ def fict_advance(f, thm0, thm1, T, pn, lam, mi, w):
                     if hi - lo <= 1e-13:
                         break
                     tm = 0.5 * (lo + hi)
-                    _fict_rk4(f, thm_a, dthm, tm, pn, lam, mi, ft)
-                    if _fict_event(ft, thm_a + dthm * tm, dthm, pn, lam, mi) > 0.0:
+                    e0, e1, e2, e3 = _fict_rk4s(f0, f1, f2, f3, a1, b1, c1, d1, contact, thm_a,
+                                                dthm, tm, C)
+                    if contact:
+                        if bilateral != 0.0:
+                            gm = 1.0
+                        else:
+                            q0, q1, gm, q3 = link_outputs_k(thm_a + dthm * tm, dthm, e0, e1,
+                                                            e2, contact, C)
+                    else:
+                        gm = the + e3 - e2
+                    if gm > 0.0:
                         lo = tm
                     else:
                         hi = tm
             else:
                 hi = 0.0
             if hi > 0.0:
-                _fict_rk4(f, thm_a, dthm, hi, pn, lam, mi, ft)
-                for i in range(NF):
-                    f[i] = ft[i]
-            _fict_switch(f, thm_a + dthm * hi, pn, lam)
+                f0, f1, f2, f3 = _fict_rk4s(f0, f1, f2, f3, a1, b1, c1, d1, contact, thm_a,
+                                            dthm, hi, C)
+            # _fict_switch
+            thm_s = thm_a + dthm * hi
+            if contact:
+                contact = False
+                if tau0:
+                    f2 = thm_s + C[15] * (f0 - thm_s)
+                f3 = f2 - the
+            else:
+                contact = True
+                f3 = f2 - the
             switches += 1
             done += hi
             if h - done <= 1e-15 * h:
                 break
+    f[F_THT] = f0
+    f[F_DTHT] = f1
+    f[F_THC] = f2
+    f[F_S] = f3
+    f[F_CONTACT] = 1.0 if contact else 0.0
     return switches
 
 

@@ -138,6 +138,52 @@ def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
 
 
 @njit(cache=True, inline="always")
+def link_consts(m, l, c, tau, ke, ve, the, lam, i11, i12, i21, i22):
+    """The parameter products of :func:`link_outputs`, each formed exactly as
+    :func:`link_contact_minv`, :func:`link_free` and :func:`free_contact_rate` form them
+    (so :func:`link_outputs_k` on these is bit for bit those functions)."""
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    return (m * l * l,  # 0 m l²
+            c,  # 1
+            tau,  # 2
+            k2,  # 3 2c/l
+            k2 * tau,  # 4
+            ke * l3,  # 5 k_e λ³l
+            3.0 - lam,  # 6
+            ke * lam * l,  # 7
+            ve * lam * l,  # 8
+            lam * l,  # 9
+            the,  # 10
+            i11, i12, i21, i22,  # 11..14 M⁻¹
+            0.5 * lam * (3.0 - lam),  # 15 free-shape factor
+            ke,  # 16
+            ve)  # 17
+
+
+@njit(cache=True, inline="always")
+def link_outputs_k(thm, dthm, tht, dtht, thc, contact, C):
+    """(θ̈t, θ̇c, F_e, Γ_l) as :func:`link_outputs`, with C = :func:`link_consts` (C may
+    carry more entries after index 17)."""
+    if contact:
+        dc = C[5] * (thc - C[10])
+        n1 = C[3] * (thm - thc) + C[4] * dthm - 2.0 * dc
+        n2 = C[3] * ((thm - tht) + C[2] * (dthm - dtht)) - C[6] * dc
+        ddtht = C[11] * n1 + C[12] * n2
+        dthc = C[13] * n1 + C[14] * n2
+        fe = C[7] * (thc - C[10]) + C[8] * dthc
+        gl = C[0] * ddtht + C[9] * fe
+        return ddtht, dthc, fe, gl
+    tau = C[2]
+    gl = C[1] * ((thm - tht) + tau * (dthm - dtht))
+    ddtht = gl / C[0]
+    dthc = dthm + C[15] * (dtht - dthm)
+    if tau > 0.0:
+        dthc = dthc - (thc - (thm + C[15] * (tht - thm))) / tau
+    return ddtht, dthc, 0.0, gl
+
+
+@njit(cache=True, inline="always")
 def link_outputs(x, contact, p):
     """(θ̈t, θ̇c, F_e, Γ_l) of the plant's link in its current contact mode."""
     m = p[P_M]
@@ -260,7 +306,7 @@ def apply_event(ev, x, mode, u, p):
         mode[MODE_SLIP] = _sign(p[P_K] * p[P_N] * u - gl)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def update_mode_for_input(x, mode, u, p):
     """At a sample instant the held input jumps: a stuck motor may break away.
 

@@ -126,7 +126,7 @@ def apply_event(ev, x, mode, u, p):
     lumped.apply_event(ev, x, mode, u, p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def update_mode_for_input(x, mode, u, p):
     if p[P_KIND] == PLANT_BEAM:
         return beam_plant.update_mode_for_input(x, mode, u, p)
@@ -141,7 +141,7 @@ def initial_mode(x, p, mode):
     lumped.initial_mode(x, p, mode)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(x, mode, p, y):
     """True plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip) into y."""
     if p[P_KIND] == PLANT_BEAM:

@@ -46,8 +46,8 @@ _EV_BUFFER = 4096
 def _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
                  MC, n_int, MA, INFO, XEND):
     """Variant i: the single-run kernel without traces (its own scratch arrays)."""
-    sig = np.zeros((0, NSIG))
-    internals = np.zeros((0, n_int))
+    sig = np.zeros((NSIG, 0))
+    internals = np.zeros((n_int, 0))
     ev_t = np.zeros(_EV_BUFFER)
     ev_code = np.zeros(_EV_BUFFER, dtype=np.int64)
     cs = CS0[i].copy()

@@ -158,8 +158,8 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     n = settings.n_ticks
     T = settings.sample_time
     names = tuple(getattr(controller, "internal_names", ()))
-    sig = np.zeros((n + 1, NSIG))
-    internals = np.zeros((n + 1, max(1, len(names))))
+    sig = np.zeros((NSIG, n + 1))  # signal-major: each signal a contiguous row
+    internals = np.zeros((max(1, len(names)), n + 1))
     ev_t = np.zeros(MAX_EVENTS)
     ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
     info = np.zeros(NINFO, dtype=np.int64)
@@ -235,14 +235,16 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     n_ev = np.zeros(2, dtype=np.int64)
     ls = np.zeros(NLS)
     status, last = STATUS_COMPLETED, n
+    row = np.zeros(internals.shape[0])
     metrics_reset(ma)
     for k in range(n + 1):
         tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
         u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
-            internals[k, : len(names)] = np.asarray(stepper.internals)[: len(names)]
+            row[: len(names)] = np.asarray(stepper.internals)[: len(names)]
+            internals[:, k] = row
         code, u, ua = tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
-                                 sig, internals[k], mc, ma)
+                                 sig, row, mc, ma)
         if code == TICK_DIVERGED:
             status, last = STATUS_DIVERGED, k - 1
             break
@@ -276,9 +278,9 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
     status = _STATUS[int(info[I_STATUS])]
     last = int(info[I_LAST])
     rows = slice(0, last + 1)
-    # one transposed copy each: every signal is a contiguous row of it (no per-column copies)
-    sig_t = np.ascontiguousarray(sig[rows].T)
-    int_t = np.ascontiguousarray(internals[rows].T)
+    # the logs are signal-major: every signal is a contiguous row of the kernel's array
+    sig_t = sig[:, rows]
+    int_t = internals[:, rows]
     signals = {name: sig_t[j] for j, (name, _, _) in enumerate(SIGNALS)}
     internal = {name: int_t[j] for j, name in enumerate(names)}
     n_ev = int(info[I_NEV])
@@ -295,7 +297,8 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
         if status == "diverged":
             message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
                        f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "
-                       f"stops at the last good sample t = {max(last, 0) * settings.sample_time:.6g} s")
+                       "stops at the last good sample "
+                       f"t = {max(last, 0) * settings.sample_time:.6g} s")
         else:
             message = (f"failed at t = {t_fail:.6g} s in mode ({mode}): more than "
                        f"{settings.max_events_per_tick} mode switches within one sample "

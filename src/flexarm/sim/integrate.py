@@ -35,6 +35,7 @@ from ..plant.layout import (
     P_VE,
     PLANT_LUMPED,
 )
+from ..plant.lumped import link_consts, link_outputs_k
 from ..plant.model import apply_event, event_values, rhs
 
 #: Event location stops when the bracket is shorter than this [s].
@@ -42,6 +43,9 @@ EVENT_TIME_TOL = 1e-13
 
 #: workspace rows used by :func:`advance`
 W_ROWS = 9
+#: row of the event workspace g where the lumped plant's :func:`advance` leaves the link
+#: outputs (θ̇c, F_e, Γ_l) of its final state
+G_LINK = 2
 
 
 @njit(cache=True)
@@ -111,60 +115,18 @@ def _locate(ev, x, mode, u, p, h, g_lo, g_hi, w, g):
 
 @njit(cache=True)
 def _lumped_consts(p, u):
-    """Parameter products of lumped.rhs / event_values, formed as lumped.py forms them."""
-    m = p[P_M]
-    l = p[P_L]
-    c = p[P_C]
-    tau = p[P_TAU]
-    ke = p[P_KE]
-    ve = p[P_VE]
-    lam = p[P_LAM]
+    """link_consts of the plant, then the motor's products (18..23), formed as lumped.py
+    forms them."""
     n = p[P_N]
-    l3 = lam * lam * lam * l
-    k2 = 2.0 * c / l
-    drive = p[P_K] * n * u  # K n u of motor_accel and stick_margin
-    return (m * l * l,  # 0 m l²
-            c,  # 1
-            tau,  # 2
-            k2,  # 3 2c/l
-            k2 * tau,  # 4
-            ke * l3,  # 5 k_e λ³l
-            3.0 - lam,  # 6
-            ke * lam * l,  # 7
-            ve * lam * l,  # 8
-            lam * l,  # 9
-            p[P_THE],  # 10
-            p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22],  # 11..14
-            0.5 * lam * (3.0 - lam),  # 15 free-shape factor
-            ke,  # 16
-            ve,  # 17
-            drive,  # 18
-            p[P_V] * n * n,  # 19
-            p[P_GC],  # 20
-            p[P_J] * n * n,  # 21
-            p[P_BILATERAL],  # 22
-            p[P_STICK_LAW])  # 23
-
-
-@njit(cache=True, inline="always")
-def _lumped_link(x0, x1, x2, x3, x4, contact, C):
-    """(θ̈t, θ̇c, F_e, Γ_l): lumped.link_outputs."""
-    if contact:
-        dc = C[5] * (x4 - C[10])
-        n1 = C[3] * (x0 - x4) + C[4] * x1 - 2.0 * dc
-        n2 = C[3] * ((x0 - x2) + C[2] * (x1 - x3)) - C[6] * dc
-        ddtht = C[11] * n1 + C[12] * n2
-        dthc = C[13] * n1 + C[14] * n2
-        fe = C[7] * (x4 - C[10]) + C[8] * dthc
-        gl = C[0] * ddtht + C[9] * fe
-        return ddtht, dthc, fe, gl
-    tau = C[2]
-    gl = C[1] * ((x0 - x2) + tau * (x1 - x3))
-    ddtht = gl / C[0]
-    dthc = x1 + C[15] * (x3 - x1)
-    if tau > 0.0:
-        dthc = dthc - (x4 - (x0 + C[15] * (x2 - x0))) / tau
-    return ddtht, dthc, 0.0, gl
+    link = link_consts(p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_KE], p[P_VE], p[P_THE],
+                       p[P_LAM], p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22])
+    motor = (p[P_K] * n * u,  # 18 K n u of motor_accel and stick_margin
+             p[P_V] * n * n,  # 19
+             p[P_GC],  # 20
+             p[P_J] * n * n,  # 21
+             p[P_BILATERAL],  # 22
+             p[P_STICK_LAW])  # 23
+    return link + motor  # one flat tuple
 
 
 @njit(cache=True, inline="always")
@@ -185,7 +147,7 @@ def _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl):
 
 @njit(cache=True, inline="always")
 def _lumped_rhs(x0, x1, x2, x3, x4, x5, contact, slip, C):
-    ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+    ddtht, dthc, fe, gl = link_outputs_k(x0, x1, x2, x3, x4, contact, C)
     return _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl)
 
 
@@ -261,7 +223,7 @@ def _lumped_locate(ev, x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5, contact, 
             tm = 0.5 * (lo + hi)
         y0, y1, y2, y3, y4, y5 = _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5,
                                              contact, slip, C, tm)
-        ddtht, dthc, fe, gl = _lumped_link(y0, y1, y2, y3, y4, contact, C)
+        ddtht, dthc, fe, gl = link_outputs_k(y0, y1, y2, y3, y4, contact, C)
         e0, e1, e2, e3 = _lumped_events(y1, y4, y5, contact, slip, C, fe, gl)
         gm = _pick(ev, e0, e1, e2, e3)
         if gm > 0.0:
@@ -282,8 +244,12 @@ def _lumped_locate(ev, x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5, contact, 
 
 
 @njit(cache=True)
-def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_ev):
-    """:func:`advance` for the lumped plant (same steps, same numbers)."""
+def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, g, ev_t, ev_code, n_ev, max_ev):
+    """:func:`advance` for the lumped plant (same steps, same numbers).
+
+    Leaves (θ̇c, F_e, Γ_l) of the final state and mode in g[2, 0:3] (:data:`G_LINK`): the
+    kernel's measurement at the next sample reuses them.
+    """
     C = _lumped_consts(p, u)
     h = dt / nsub
     x0 = x[0]
@@ -300,7 +266,7 @@ def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_e
     tol3 = tol[3]
     count = 0
     # link outputs at the current state: its events and the first RK4 stage
-    ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+    ddtht, dthc, fe, gl = link_outputs_k(x0, x1, x2, x3, x4, contact, C)
     g00, g01, g02, g03 = _lumped_events(x1, x4, x5, contact, slip, C, fe, gl)
     a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc, gl)
     rc = 0
@@ -311,7 +277,7 @@ def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_e
             rem = h - done
             y0, y1, y2, y3, y4, y5 = _lumped_rk4(x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4,
                                                  a5, contact, slip, C, rem)
-            ddtht, dthc, fe, gl = _lumped_link(y0, y1, y2, y3, y4, contact, C)
+            ddtht, dthc, fe, gl = link_outputs_k(y0, y1, y2, y3, y4, contact, C)
             g10, g11, g12, g13 = _lumped_events(y1, y4, y5, contact, slip, C, fe, gl)
             first = -1
             tfirst = rem
@@ -359,7 +325,7 @@ def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_e
             x5 = x[5]
             contact = mode[MODE_CONTACT]
             slip = mode[MODE_SLIP]
-            ddtht, dthc, fe, gl = _lumped_link(x0, x1, x2, x3, x4, contact, C)
+            ddtht, dthc, fe, gl = link_outputs_k(x0, x1, x2, x3, x4, contact, C)
             g00, g01, g02, g03 = _lumped_events(x1, x4, x5, contact, slip, C, fe, gl)
             a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc,
                                                    gl)
@@ -379,6 +345,9 @@ def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_e
                 break
         if rc:
             break
+    g[G_LINK, 0] = dthc
+    g[G_LINK, 1] = fe
+    g[G_LINK, 2] = gl
     x[0] = x0
     x[1] = x1
     x[2] = x2
@@ -401,7 +370,8 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
     within this interval (a Zeno-like cascade).
     """
     if p[P_KIND] == PLANT_LUMPED:
-        return _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, ev_t, ev_code, n_ev, max_ev)
+        return _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, g, ev_t, ev_code, n_ev,
+                               max_ev)
     h = dt / nsub
     g0 = g[0]
     g1 = g[1]

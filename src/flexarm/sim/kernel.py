@@ -3,7 +3,11 @@
 Sample-and-hold convention (written once, here, and tested): at tick
 t_k = k·T (k an integer, never accumulated) the controller sees the plant at
 t_k (after everything that happened on [t_{k−1}, t_k]), produces u_k, and
-u_k is held on [t_k, t_{k+1}). Row k of the log holds x(t_k) with u_k.
+u_k is held on [t_k, t_{k+1}). Column k of the log holds x(t_k) with u_k.
+
+The logs are signal-major — ``sig[i, k]`` is signal i (:data:`SIGNALS`) at sample k,
+``internals[j, k]`` internal j — so that each signal of a result is a contiguous row
+of the kernel's own array, without a transposed copy.
 """
 
 from __future__ import annotations
@@ -18,7 +22,14 @@ from ..plant.layout import (
     MODE_SLIP,
     NEV,
     NY,
+    P_KIND,
     P_USAT,
+    PLANT_LUMPED,
+    X_DTHM,
+    X_DTHT,
+    X_THC,
+    X_THM,
+    X_THT,
     Y_CONTACT,
     Y_DTHC,
     Y_DTHM,
@@ -31,10 +42,10 @@ from ..plant.layout import (
     Y_THT,
 )
 from ..plant.model import initial_mode, outputs, update_mode_for_input
-from .integrate import W_ROWS, advance
+from .integrate import G_LINK, W_ROWS, advance
 from .online_metrics import metrics_events, metrics_reset, metrics_sample
 
-#: Logged signals: (name, unit, long name). Column i of the signal log.
+#: Logged signals: (name, unit, long name). Row i of the signal log.
 SIGNALS = (
     ("time", "s", "time"),
     ("motor_angle", "rad", "motor angle θm (gear output)"),
@@ -67,30 +78,31 @@ NINFO = 7
 EVENT_TOL = np.array([1e-10, 1e-9, 1e-10, 1e-9])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def measure(x, mode, p, y):
     """True plant signals at a sample instant, into the measurement vector y."""
     outputs(x, mode, p, y)
 
 
-@njit(cache=True)
-def log_row(row, t, y, u, ua):
-    row[S_T] = t
-    row[S_THM] = y[Y_THM]
-    row[S_DTHM] = y[Y_DTHM]
-    row[S_THT] = y[Y_THT]
-    row[S_DTHT] = y[Y_DTHT]
-    row[S_THC] = y[Y_THC]
-    row[S_DTHC] = y[Y_DTHC]
-    row[S_FE] = y[Y_FE]
-    row[S_GL] = y[Y_GL]
-    row[S_U] = u
-    row[S_UA] = ua
-    row[S_CONTACT] = y[Y_CONTACT]
-    row[S_SLIP] = y[Y_SLIP]
+@njit(cache=True, inline="always")
+def log_row(sig, k, t, y, u, ua):
+    """Sample k into column k of the signal-major log ``sig``."""
+    sig[S_T, k] = t
+    sig[S_THM, k] = y[Y_THM]
+    sig[S_DTHM, k] = y[Y_DTHM]
+    sig[S_THT, k] = y[Y_THT]
+    sig[S_DTHT, k] = y[Y_DTHT]
+    sig[S_THC, k] = y[Y_THC]
+    sig[S_DTHC, k] = y[Y_DTHC]
+    sig[S_FE, k] = y[Y_FE]
+    sig[S_GL, k] = y[Y_GL]
+    sig[S_U, k] = u
+    sig[S_UA, k] = ua
+    sig[S_CONTACT, k] = y[Y_CONTACT]
+    sig[S_SLIP, k] = y[Y_SLIP]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def is_diverged(x, y, u, div_angle, T):
     """Non-finite state or input, or angles/rates (in y) beyond the declared bounds."""
     if not np.isfinite(u):
@@ -107,7 +119,7 @@ def is_diverged(x, y, u, div_angle, T):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def record_event(t, code, ev_t, ev_code, n_ev):
     k = n_ev[0]
     if k < ev_t.shape[0]:
@@ -126,7 +138,7 @@ SP_DELAY = 3  # 1: one-sample computation delay (u_k applied on [t_{k+1}, t_{k+2
 NSP = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sense(y, ym, sp, gl_noise, k, thm_prev, T):
     """Measured signals from true ones: ym = y with θm, θ̇m, Γ_l corrupted as configured."""
     for i in range(y.shape[0]):
@@ -146,7 +158,7 @@ NLS = 2
 TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T):
     """Sample k, first half: true signals y and what the controller measures, ym."""
     measure(x, mode, p, y)
@@ -154,7 +166,26 @@ def tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T):
     ls[LS_THM_PREV] = ym[Y_THM]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def tick_observe_lumped(k, x, mode, link, y, ym, sp, gl_noise, ls, T):
+    """:func:`tick_observe` of the lumped plant after an :func:`advance`, which left the
+    link outputs (θ̇c, F_e, Γ_l) of this very state and mode in ``link`` (the numbers
+    :func:`measure` would compute)."""
+    y[Y_THM] = x[X_THM]
+    y[Y_DTHM] = x[X_DTHM]
+    y[Y_THT] = x[X_THT]
+    y[Y_DTHT] = x[X_DTHT]
+    y[Y_THC] = x[X_THC]
+    y[Y_DTHC] = link[0]
+    y[Y_FE] = link[1]
+    y[Y_GL] = link[2]
+    y[Y_CONTACT] = mode[MODE_CONTACT]
+    y[Y_SLIP] = mode[MODE_SLIP]
+    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
+    ls[LS_THM_PREV] = ym[Y_THM]
+
+
+@njit(cache=True, inline="always")
 def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
     """Sample k, second half: delay, saturation, divergence check, log, metrics.
 
@@ -170,8 +201,8 @@ def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, m
     ua = min(max(u, -usat), usat)
     if is_diverged(x, y, u_new, div_angle, T):
         return TICK_DIVERGED, u, ua
-    if sig.shape[0] > 0:
-        log_row(sig[k], t, y, u, ua)
+    if sig.shape[1] > 0:
+        log_row(sig, k, t, y, u, ua)
     metrics_sample(ma, mc, k, t, T, y, u, ua, row, k == n_ticks)
     return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
 
@@ -181,8 +212,9 @@ def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl
                 mc, ma, sig, internals, ev_t, ev_code, keep_events, info, x_end):
     """Run a compiled controller against the plant for n_ticks samples.
 
-    Logs rows 0..n_ticks of ``sig`` (columns :data:`SIGNALS`) and ``internals`` when
-    ``sig`` has rows (an empty ``sig`` logs nothing: batch mode); accumulates the
+    Logs columns 0..n_ticks of ``sig`` (shape (NSIG, n_ticks + 1), rows :data:`SIGNALS`)
+    and ``internals`` (shape (n_internals, n_ticks + 1)) when ``sig`` has columns (an
+    empty ``sig`` logs nothing: batch mode); accumulates the
     metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim.online_metrics`).
     Events go to ev_t/ev_code (kept when ``keep_events``, else only folded into the
     metrics). ``info`` receives status, last valid row, event counts and the mode
@@ -199,15 +231,25 @@ def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl
     g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
     ls = np.zeros(NLS)
-    scratch = np.zeros(internals.shape[1])
-    logging = sig.shape[0] > 0
+    n_int = internals.shape[0]
+    row = np.zeros(n_int)  # the controller's internals of the current sample
+    logging = sig.shape[1] > 0
     status = STATUS_COMPLETED
     last = n_ticks
     metrics_reset(ma)
+    lumped = p[P_KIND] == PLANT_LUMPED
     for k in range(n_ticks + 1):
-        tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
-        row = internals[k] if logging else scratch
+        if lumped and k > 0:  # advance left the link outputs of x in g[G_LINK]
+            tick_observe_lumped(k, x, mode, g[G_LINK], y, ym, sp, gl_noise, ls, T)
+        else:
+            tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
+        if logging:
+            for j in range(n_int):
+                row[j] = 0.0
         u_new = controller_step(kind, k, k * T, ym, cp, cs, row)
+        if logging:
+            for j in range(n_int):
+                internals[j, k] = row[j]
         code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row,
                                  mc, ma)
         if code == TICK_DIVERGED:

@@ -38,7 +38,7 @@ def metrics_reset(ma):
     ma[A_LAMFINAL] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def metrics_events(ma, ev_t, ev_code, i0, i1):
     """Fold the events ev[i0:i1] into the accumulator."""
     for i in range(i0, i1):
@@ -48,7 +48,7 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
             ma[A_NSEP] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def metrics_sample(ma, mc, k, t, T, y, u, ua, internals_row, is_last_tick):
     """Accumulate sample k (plant y at t_k, command u_k, applied ua)."""
     tol = 1e-6 * T
