@@ -81,3 +81,15 @@ def test_bad_thread_count_is_named(scenarios):
     with pytest.raises(ParameterError, match="threads = 0"):
         simulate_batch([scenarios[0].plant], scenarios[0].controller, scenarios[0].sim,
                        threads=0)
+
+
+def test_mixed_link_models_in_one_batch_are_refused_with_a_clear_error():
+    from flexarm.control.apidsmc import APIDSMC
+    from flexarm.errors import ParameterError
+    from flexarm.params import SimSettings, plant_preset
+    from flexarm.sim.batch import simulate_batch
+
+    lumped = plant_preset("paper", contact_ratio=0.8)
+    beam = plant_preset("paper", contact_ratio=0.8, link_model="beam")
+    with pytest.raises(ParameterError, match=r"share the link model.*'beam', 3.*'lumped', 0"):
+        simulate_batch([lumped, beam], APIDSMC(nominal=lumped), SimSettings(duration=0.01))

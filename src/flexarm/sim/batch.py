@@ -223,7 +223,16 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
     n = settings.n_ticks
     T = settings.sample_time
     names = tuple(controllers[0].internal_names)
-    P = np.stack([plant_vector(pl) for pl in plants])
+    vectors = [plant_vector(pl) for pl in plants]
+    sizes = {v.shape[0] for v in vectors}
+    if len(sizes) != 1:
+        kinds = sorted({(pl.link_model, pl.beam.n_modes if pl.link_model == "beam" else 0)
+                        for pl in plants})
+        raise ParameterError(
+            "simulate_batch: all plants of one batch must share the link model (and, for the "
+            f"beam, n_modes and n_elements); got (link_model, n_modes) = {kinds}: run one "
+            "batch per group")
+    P = np.stack(vectors)
     X0 = np.stack([initial_state(P[i], ini) for i, ini in enumerate(initials)])
     CP = np.stack([np.asarray(c.parameter_vector(pl, settings), float)
                    for c, pl in zip(controllers, plants, strict=False)])
