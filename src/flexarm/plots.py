@@ -20,13 +20,12 @@ fig15      fig9's panels for two runs, same colours
 
 from __future__ import annotations
 
-import os
-import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ._atomic import atomic_write
 from .params import DEG_PER_RAD
 
 __all__ = ["fig7", "fig8", "fig9", "fig14", "fig15", "save_figures"]
@@ -185,18 +184,11 @@ def _is_result(obj) -> bool:
 
 def _write_png(fig, path: Path, dpi: int) -> None:
     """Render to a temporary file in the same directory, then rename over ``path``."""
-    # opened like any new file (mode 0o666 & ~umask), unlike mkstemp's 0o600
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
+    def write(tmp):
         with open(tmp, "xb") as fh:
             fig.savefig(fh, format="png", dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+
+    atomic_write(path, write)
 
 
 def save_figures(results, directory, *, prefix: str = "", dpi: int = 120) -> list[Path]:

@@ -23,18 +23,16 @@ input, exit code 2) *before* any simulation runs when :func:`check_writable` is 
 from __future__ import annotations
 
 import json
-import os
 import platform
 import sys
 import tempfile
-import uuid
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 from pathlib import Path
 
+from .._atomic import atomic_write
 from ..errors import ParameterError
 
 __all__ = [
@@ -132,25 +130,6 @@ def check_writable(path, *, directory: bool = False) -> Path:
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise OutputError(f"cannot write output {str(path)!r}: {reason}") from None
-    return path
-
-
-def atomic_write(path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` for a temporary file beside ``path``, then rename it over ``path``.
-
-    On any failure the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return path
 
 

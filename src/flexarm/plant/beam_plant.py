@@ -92,7 +92,6 @@ from .layout import (
     P_LAM,
     P_M,
     P_N,
-    P_STICK_LAW,
     P_TAU,
     P_THE,
     P_V,
@@ -419,28 +418,13 @@ def with_derived(p: np.ndarray) -> np.ndarray:
 
 def plant_array(plant) -> np.ndarray:
     """Kernel vector of validated :class:`~flexarm.params.PlantParams`, ``link_model="beam"``."""
-    from .layout import P_USAT
+    from .layout import fill_common_slots
 
     # the common slots mean what they mean for the lumped plant; M⁻¹ slots stay 0 (unused)
-    mo, fr, li, en, bm = plant.motor, plant.friction, plant.link, plant.environment, plant.beam
+    bm = plant.beam
     p = np.zeros(NP + NBH)
     p[P_KIND] = PLANT_BEAM
-    p[P_J] = mo.inertia
-    p[P_V] = mo.viscous_friction
-    p[P_N] = mo.gear_ratio
-    p[P_K] = mo.torque_constant
-    p[P_USAT] = mo.saturation_voltage
-    p[P_GC] = fr.coulomb_torque
-    p[P_STICK_LAW] = 1.0 if fr.law == "eq19" else 0.0
-    p[P_L] = li.length
-    p[P_M] = li.tip_mass
-    p[P_C] = li.stiffness
-    p[P_TAU] = li.damping_time
-    p[P_KE] = en.stiffness
-    p[P_VE] = en.damping
-    p[P_THE] = en.surface_angle
-    p[P_LAM] = en.contact_ratio
-    p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+    fill_common_slots(p, plant)
     p[NP + B_RHOA] = bm.mass_per_length
     p[NP + B_NEL] = bm.n_elements
     p[NP + B_NMODES] = bm.n_modes

@@ -84,3 +84,28 @@ EVENT_NAMES = ("contact", "separation", "stop", "breakaway")
 # ---- measurement vector handed to a controller at each tick (true values)
 Y_THM, Y_DTHM, Y_THT, Y_DTHT, Y_THC, Y_DTHC, Y_FE, Y_GL, Y_CONTACT, Y_SLIP = range(10)
 NY = 10
+
+
+def fill_common_slots(p, plant) -> None:
+    """Write the slots every link model shares (motor, friction, link, environment) into p.
+
+    ``plant`` is a validated :class:`~flexarm.params.PlantParams`; the kind slot and the
+    model's own slots are the caller's.
+    """
+    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
+    p[P_J] = mo.inertia
+    p[P_V] = mo.viscous_friction
+    p[P_N] = mo.gear_ratio
+    p[P_K] = mo.torque_constant
+    p[P_USAT] = mo.saturation_voltage
+    p[P_GC] = fr.coulomb_torque
+    p[P_STICK_LAW] = 1.0 if fr.law == "eq19" else 0.0
+    p[P_L] = li.length
+    p[P_M] = li.tip_mass
+    p[P_C] = li.stiffness
+    p[P_TAU] = li.damping_time
+    p[P_KE] = en.stiffness
+    p[P_VE] = en.damping
+    p[P_THE] = en.surface_angle
+    p[P_LAM] = en.contact_ratio
+    p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0

@@ -364,27 +364,11 @@ def mechanical_energy(x, mode, p):
 
 def plant_array(plant) -> np.ndarray:
     """Flatten validated :class:`flexarm.params.PlantParams` into the kernel's vector."""
-    from .layout import NP, P_USAT, PLANT_LUMPED
+    from .layout import NP, PLANT_LUMPED, fill_common_slots
 
     p = np.zeros(NP)
-    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
     p[P_KIND] = PLANT_LUMPED
-    p[P_J] = mo.inertia
-    p[P_V] = mo.viscous_friction
-    p[P_N] = mo.gear_ratio
-    p[P_K] = mo.torque_constant
-    p[P_USAT] = mo.saturation_voltage
-    p[P_GC] = fr.coulomb_torque
-    p[P_STICK_LAW] = 1.0 if fr.law == "eq19" else 0.0
-    p[P_L] = li.length
-    p[P_M] = li.tip_mass
-    p[P_C] = li.stiffness
-    p[P_TAU] = li.damping_time
-    p[P_KE] = en.stiffness
-    p[P_VE] = en.damping
-    p[P_THE] = en.surface_angle
-    p[P_LAM] = en.contact_ratio
-    p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+    fill_common_slots(p, plant)
     return with_derived(p)
 
 

@@ -32,14 +32,14 @@ import math
 import os
 import sys
 import time
-import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_write
 from ..errors import ParameterError
 
 __all__ = [
@@ -134,21 +134,6 @@ class StudyResult:
 
 
 # --------------------------------------------------------------------------- files
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(tmp)`` for a temporary path beside ``path``, then rename it over ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def _write_json(path: Path, data) -> None:
     def write(tmp):
         tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n",
