@@ -233,20 +233,11 @@ def apply_event(ev, x, mode, u, p):
         mode[MODE_SLIP] = _sign(p[P_K] * p[P_N] * u - g0)
 
 
-@njit(cache=True)
-def update_mode_for_input(x, mode, u, p):
-    """At a sample instant the held input jumps: a stuck motor may break away."""
-    if mode[MODE_SLIP] != 0:
-        return False
-    if p[P_GC] == 0.0:
-        mode[MODE_SLIP] = 1
-        return True
-    thc, dthc, fe, g0 = link_state(x, mode[MODE_CONTACT], p)
-    slip = slip_direction(u, g0, p)
-    if slip != 0:
-        mode[MODE_SLIP] = slip
-        return True
-    return False
+@njit(cache=True, inline="always")
+def stuck_load_torque(x, contact, p):
+    """Γ₀, the torque the beam puts on a stuck hub (the load side of the stick test)."""
+    thc, dthc, fe, g0 = link_state(x, contact, p)
+    return g0
 
 
 @njit(cache=True)

@@ -307,22 +307,10 @@ def apply_event(ev, x, mode, u, p):
 
 
 @njit(cache=True, inline="always")
-def update_mode_for_input(x, mode, u, p):
-    """At a sample instant the held input jumps: a stuck motor may break away.
-
-    Returns True when the stick/slip mode changed.
-    """
-    if p[P_KIND] == PLANT_INTEGRATOR or mode[MODE_SLIP] != 0:
-        return False
-    if p[P_GC] == 0.0:
-        mode[MODE_SLIP] = 1  # no friction: the sign is irrelevant, never stuck
-        return True
-    ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-    slip = slip_direction(u, gl, p)
-    if slip != 0:
-        mode[MODE_SLIP] = slip
-        return True
-    return False
+def stuck_load_torque(x, contact, p):
+    """Γ_l the link puts on a stuck motor (the load side of the stick test)."""
+    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
+    return gl
 
 
 @njit(cache=True)

@@ -17,6 +17,7 @@ from .layout import (
     MODE_CONTACT,
     MODE_SLIP,
     NX,
+    P_GC,
     P_KIND,
     PLANT_BEAM,
     PLANT_INTEGRATOR,
@@ -128,10 +129,25 @@ def apply_event(ev, x, mode, u, p):
 
 @njit(cache=True, inline="always")
 def update_mode_for_input(x, mode, u, p):
-    if p[P_KIND] == PLANT_BEAM:
-        return beam_plant.update_mode_for_input(x, mode, u, p)
-    return lumped.update_mode_for_input(x, mode, u, p)
+    """At a sample instant the held input jumps: a stuck motor may break away.
 
+    Returns True when the stick/slip mode changed. The stick law is the plant's
+    (:func:`flexarm.plant.lumped.slip_direction`); only the load torque depends on the model.
+    """
+    if p[P_KIND] == PLANT_INTEGRATOR or mode[MODE_SLIP] != 0:
+        return False
+    if p[P_GC] == 0.0:
+        mode[MODE_SLIP] = 1  # no friction: the sign is irrelevant, never stuck
+        return True
+    if p[P_KIND] == PLANT_BEAM:
+        gl = beam_plant.stuck_load_torque(x, mode[MODE_CONTACT], p)
+    else:
+        gl = lumped.stuck_load_torque(x, mode[MODE_CONTACT], p)
+    slip = lumped.slip_direction(u, gl, p)
+    if slip != 0:
+        mode[MODE_SLIP] = slip
+        return True
+    return False
 
 @njit(cache=True)
 def initial_mode(x, p, mode):
