@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from ..plant.layout import NEV
 from ..plant.model import apply_event, event_values, rhs
+from .integrate import record_event
 
 
 class CheckingIntegrator:
@@ -55,13 +56,7 @@ class CheckingIntegrator:
                 te, i = min(fired)
                 x[:] = sol.y_events[i][0]
                 apply_event(i, x, mode, u, p)
-                k = n_ev[0]
-                if k < ev_t.shape[0]:
-                    ev_t[k] = te
-                    ev_code[k] = i
-                    n_ev[0] = k + 1
-                else:
-                    n_ev[1] += 1
+                record_event(te, i, ev_t, ev_code, n_ev)
                 count += 1
                 if count > max_ev:
                     return 1

@@ -36,7 +36,7 @@ from ..plant.model import (
     with_derived,
 )
 from ..plant.model import plant_vector as plant_vector_of
-from .integrate import W_ROWS, advance
+from .integrate import W_ROWS, advance, record_event
 from .kernel import (
     EVENT_TOL,
     I_CONTACT,
@@ -60,7 +60,6 @@ from .kernel import (
     TICK_DIVERGED,
     TICK_LAST,
     closed_loop,
-    record_event,
     tick_apply,
     tick_observe,
 )

@@ -41,6 +41,37 @@ from ..plant.model import apply_event, event_values, rhs
 #: Event location stops when the bracket is shorter than this [s].
 EVENT_TIME_TOL = 1e-13
 
+@njit(cache=True, inline="always")
+def record_event(t, code, ev_t, ev_code, n_ev):
+    """Append event ``code`` at time t to the log (index n_ev[0]; overflow counted in n_ev[1])."""
+    k = n_ev[0]
+    if k < ev_t.shape[0]:
+        ev_t[k] = t
+        ev_code[k] = code
+        n_ev[0] = k + 1
+    else:
+        n_ev[1] += 1
+
+
+@njit(cache=True, inline="always")
+def _illinois(lo, hi, g_lo, g_hi, side, tm, gm):
+    """One Illinois update of the bracket [lo, hi] with g(tm) = gm; returns it and whether
+    gm is exactly zero (the event time is found)."""
+    if gm > 0.0:
+        lo = tm
+        g_lo = gm
+        if side == 1:
+            g_hi *= 0.5
+        side = 1
+    else:
+        hi = tm
+        g_hi = gm
+        if side == -1:
+            g_lo *= 0.5
+        side = -1
+    return lo, hi, g_lo, g_hi, side, gm == 0.0
+
+
 #: workspace rows used by :func:`advance`
 W_ROWS = 9
 #: row of the event workspace g where the lumped plant's :func:`advance` leaves the link
@@ -87,20 +118,9 @@ def _locate(ev, x, mode, u, p, h, g_lo, g_hi, w, g):
         rk4_step(x, mode, u, p, tm, xt, w)
         event_values(xt, mode, u, p, g)
         gm = g[ev]
-        if gm > 0.0:
-            lo = tm
-            g_lo = gm
-            if side == 1:
-                g_hi *= 0.5
-            side = 1
-        else:
-            hi = tm
-            g_hi = gm
-            if side == -1:
-                g_lo *= 0.5
-            side = -1
-            if gm == 0.0:
-                break
+        lo, hi, g_lo, g_hi, side, exact = _illinois(lo, hi, g_lo, g_hi, side, tm, gm)
+        if exact:
+            break
     return hi
 
 
@@ -226,20 +246,9 @@ def _lumped_locate(ev, x0, x1, x2, x3, x4, x5, a0, a1, a2, a3, a4, a5, contact, 
         ddtht, dthc, fe, gl = link_outputs_k(y0, y1, y2, y3, y4, contact, C)
         e0, e1, e2, e3 = _lumped_events(y1, y4, y5, contact, slip, C, fe, gl)
         gm = _pick(ev, e0, e1, e2, e3)
-        if gm > 0.0:
-            lo = tm
-            g_lo = gm
-            if side == 1:
-                g_hi *= 0.5
-            side = 1
-        else:
-            hi = tm
-            g_hi = gm
-            if side == -1:
-                g_lo *= 0.5
-            side = -1
-            if gm == 0.0:
-                break
+        lo, hi, g_lo, g_hi, side, exact = _illinois(lo, hi, g_lo, g_hi, side, tm, gm)
+        if exact:
+            break
     return hi
 
 
@@ -329,13 +338,7 @@ def _advance_lumped(x, mode, u, p, t0, dt, nsub, tol, g, ev_t, ev_code, n_ev, ma
             g00, g01, g02, g03 = _lumped_events(x1, x4, x5, contact, slip, C, fe, gl)
             a0, a1, a2, a3, a4, a5 = _lumped_deriv(x1, x3, x5, contact, slip, C, ddtht, dthc,
                                                    gl)
-            k = n_ev[0]
-            if k < ev_t.shape[0]:
-                ev_t[k] = ta + done + tfirst
-                ev_code[k] = first
-                n_ev[0] = k + 1
-            else:
-                n_ev[1] += 1
+            record_event(ta + done + tfirst, first, ev_t, ev_code, n_ev)
             count += 1
             if count > max_ev:
                 rc = 1
@@ -414,13 +417,7 @@ def advance(x, mode, u, p, t0, dt, nsub, tol, w, g, ev_t, ev_code, n_ev, max_ev)
                     x[i] = x2[i]
             apply_event(first, x, mode, u, p)
             event_values(x, mode, u, p, g0)
-            k = n_ev[0]
-            if k < ev_t.shape[0]:
-                ev_t[k] = ta + done + tfirst
-                ev_code[k] = first
-                n_ev[0] = k + 1
-            else:
-                n_ev[1] += 1
+            record_event(ta + done + tfirst, first, ev_t, ev_code, n_ev)
             count += 1
             if count > max_ev:
                 return 1

@@ -42,7 +42,7 @@ from ..plant.layout import (
     Y_THT,
 )
 from ..plant.model import initial_mode, outputs, update_mode_for_input
-from .integrate import G_LINK, W_ROWS, advance
+from .integrate import G_LINK, W_ROWS, advance, record_event
 from .online_metrics import metrics_events, metrics_reset, metrics_sample
 
 #: Logged signals: (name, unit, long name). Row i of the signal log.
@@ -117,17 +117,6 @@ def is_diverged(x, y, u, div_angle, T):
         if abs(y[i]) * T > div_angle:
             return True
     return False
-
-
-@njit(cache=True, inline="always")
-def record_event(t, code, ev_t, ev_code, n_ev):
-    k = n_ev[0]
-    if k < ev_t.shape[0]:
-        ev_t[k] = t
-        ev_code[k] = code
-        n_ev[0] = k + 1
-    else:
-        n_ev[1] += 1
 
 
 # ---- sensing and actuation realism (vector ``sp``); all off by default
