@@ -113,55 +113,54 @@ def _component_times(s, n: int = 10000) -> tuple[float, float]:
     """(µs per sample of the plant's RK4 + events, µs per sample of Blocks II–IV with the
     fictitious arm), each timed alone in a compiled loop: where the kernel's time goes."""
     from flexarm._jit import njit
-    from flexarm.control.compiled import controller_step
     from flexarm.params import InitialState
-    from flexarm.plant.layout import NEV, NY
-    from flexarm.plant.model import initial_mode, initial_state, plant_vector
-    from flexarm.sim.integrate import W_ROWS, advance
-    from flexarm.sim.kernel import EVENT_TOL
+    from flexarm.plant.layout import NY
+    from flexarm.plant.model import compiled, initial_state, plant_vector
+
+    p = plant_vector(s.plant)
+    plant = compiled(p)
+    controller_step = type(s.controller).step_function
 
     @njit(cache=False)
     def plant_loop(p, x0, u, T, nsub, n):
         x = x0.copy()
         mode = np.zeros(2, dtype=np.int64)
-        initial_mode(x, p, mode)
+        plant.initial_mode(x, p, mode)
         mode[1] = 1
-        w = np.zeros((W_ROWS, x.shape[0]))
-        g = np.zeros((3, NEV))
+        ev_x = np.zeros(0)
         ev_t = np.zeros(4096)
         ev_c = np.zeros(4096, dtype=np.int64)
         n_ev = np.zeros(2, dtype=np.int64)
         for k in range(n):  # u = 1.5 V held: the arm swings into contact and presses on
             n_ev[0] = 0
-            advance(x, mode, u, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_c, n_ev, 64)
+            plant.advance(x, mode, u, p, k * T, T, nsub, ev_t, ev_c, ev_x, n_ev, 64)
         return x[0]
 
     @njit(cache=False)
-    def ctrl_loop(cp, cs0, T, n, kind):
+    def ctrl_loop(cp, cs0, T, n):
         cs = cs0.copy()
         out = np.zeros(32)
         y = np.zeros(NY)
         acc = 0.0
         for k in range(n):  # the motor angle ramps to 0.4 rad in 3 s, then stays
             y[0] = 0.4 * min(k * T, 3.0) / 3.0
-            acc += controller_step(kind, k, k * T, y, cp, cs, out)
+            acc += controller_step(k, k * T, y, cp, cs, out)
         return acc
 
     from flexarm.sim.engine import choose_substeps
 
-    p = plant_vector(s.plant)
     x0 = initial_state(p, InitialState())
     T = s.sim.sample_time
     nsub = choose_substeps(p, s.sim)
     cp = s.controller.parameter_vector(s.plant, s.sim)
     cs0 = s.controller.initial_state(s.plant, s.sim)
     plant_loop(p, x0, 1.5, T, nsub, 10)
-    ctrl_loop(cp, cs0, T, 10, s.controller.kind)
+    ctrl_loop(cp, cs0, T, 10)
     t0 = time.perf_counter()
     plant_loop(p, x0, 1.5, T, nsub, n)
     t_plant = (time.perf_counter() - t0) / n * 1e6
     t0 = time.perf_counter()
-    ctrl_loop(cp, cs0, T, n, s.controller.kind)
+    ctrl_loop(cp, cs0, T, n)
     t_ctrl = (time.perf_counter() - t0) / n * 1e6
     return t_plant, t_ctrl
 

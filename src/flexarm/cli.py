@@ -28,7 +28,7 @@ EXIT_SIM_FAILED = 1
 EXIT_BAD_INPUT = 2
 
 #: the paper scenarios behind Table III, (with DO, without DO) per λ
-TABLE3_SCENARIOS = {0.8: ("paper-08", "paper-08-no-do"), 0.7: ("paper-07", "paper-07-no-do")}
+from .scenarios import PAPER_RUNS as TABLE3_SCENARIOS  # noqa: E402
 TABLE3_COLUMNS = (("e_p_deg", "e_p [deg]"), ("e_f_N", "e_f [N]"), ("rmse", "RMSE"),
                   ("rmsv_V", "RMSV [V]"))
 TABLE3_EXTRA = (("u_max_V", "max |u| [V]"), ("force_final_N", "F_e(t_f) [N]"),

@@ -139,7 +139,7 @@ def test_one_controller_step_from_a_known_state(observer):
             PLANT.motor.inertia * 2500 + PLANT.link.tip_mass * 0.98**2))
         d_next = before[A.S_DHAT]
     assert u == pytest.approx(u_ref, rel=1e-12)
-    internals = dict(zip(A.INTERNALS, stepper.internals, strict=False))
+    internals = dict(zip(A.INTERNAL_NAMES, stepper.internals, strict=False))
     assert internals["sigma"] == pytest.approx(sigma, rel=1e-12)
     assert cs[A.S_DHAT] == pytest.approx(d_next, rel=1e-12)
     assert cs[A.S_KP] == pytest.approx(kp_next, rel=1e-12)
@@ -163,7 +163,7 @@ def test_observer_reduced_dynamics_track_a_constant_disturbance():
         yv[Y_THM], yv[Y_DTHM] = pos, vel
         u = stepper.step(k, k * T, yv.copy())
         assert abs(u) < 10.0  # unsaturated, so eq. (46) holds
-        e_hat.append(stepper.internals[A.INTERNALS.index("e_hat")])
+        e_hat.append(stepper.internals[A.INTERNAL_NAMES.index("e_hat")])
         times.append(k * T)
         h = T / sub
         for _ in range(sub):  # exact enough: h|a| ≈ 2.4e-4
@@ -178,3 +178,12 @@ def test_observer_reduced_dynamics_track_a_constant_disturbance():
     i0, i1 = np.searchsorted(times, [0.2, 1.2])
     rate = -math.log(err[i1] / err[i0]) / (times[i1] - times[i0])
     assert rate == pytest.approx(ctrl.observer_gain, rel=0.1)
+
+
+def test_beam_nominal_is_refused_with_a_clear_error():
+    """Regression: a beam nominal (λ = 1) was accepted and died in a ZeroDivisionError."""
+    from flexarm.params import plant_preset
+
+    beam = plant_preset("paper", contact_ratio=1.0, link_model="beam")
+    with pytest.raises(ParameterError, match=r"nominal\.link_model = 'beam'"):
+        APIDSMC(nominal=beam)

@@ -37,7 +37,6 @@ from flexarm.plant.layout import (
     BA_DAMP,
     BA_W2,
     EV_CONTACT,
-    NEV,
     NP,
     NY,
     P_GC,
@@ -64,8 +63,7 @@ from flexarm.plant.model import (
     state_size,
 )
 from flexarm.sim.engine import simulate
-from flexarm.sim.integrate import W_ROWS, advance
-from flexarm.sim.kernel import EVENT_TOL
+from flexarm.plant.model import compiled
 
 
 def beam_plant_params(lam=0.8, *, link=None, environment=None, **beam) -> PlantParams:
@@ -244,14 +242,12 @@ def _run_energy(p, x0, u, n_ticks, nsub, T=1e-3):
     x = x0.copy()
     mode = np.zeros(2, dtype=np.int64)
     initial_mode(x, p, mode)
-    w = np.zeros((W_ROWS, x.size))
-    g = np.zeros((3, NEV))
     ev_t = np.zeros(1000)
     ev_code = np.zeros(1000, dtype=np.int64)
     n_ev = np.zeros(2, dtype=np.int64)
     E = [beam_plant.mechanical_energy(x, mode, p)]
     for k in range(n_ticks):
-        advance(x, mode, u, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev, 64)
+        compiled(p).advance(x, mode, u, p, k * T, T, nsub, ev_t, ev_code, np.zeros(0), n_ev, 64)
         E.append(beam_plant.mechanical_energy(x, mode, p))
     return np.array(E), mode, n_ev[0], ev_code[: n_ev[0]]
 
@@ -402,8 +398,6 @@ def test_strain_gauge_reading_tracks_the_hub_reaction():
         x = initial_state(p, InitialState())
         mode = np.zeros(2, dtype=np.int64)
         initial_mode(x, p, mode)
-        w = np.zeros((W_ROWS, x.size))
-        g = np.zeros((3, NEV))
         ev_t = np.zeros(1000)
         ev_code = np.zeros(1000, dtype=np.int64)
         n_ev = np.zeros(2, dtype=np.int64)
@@ -417,7 +411,8 @@ def test_strain_gauge_reading_tracks_the_hub_reaction():
             outputs(x, mode, p, y)
             gauge.append(y[Y_GL])
             hub.append(beam_plant.hub_torque(x, mode, u, p))
-            advance(x, mode, u, p, k * 1e-3, 1e-3, 5, EVENT_TOL, w, g, ev_t, ev_code, n_ev, 64)
+            compiled(p).advance(x, mode, u, p, k * 1e-3, 1e-3, 5, ev_t, ev_code, np.zeros(0), n_ev,
+                                64)
             n_ev[0] = 0
         gauge, hub = np.array(gauge), np.array(hub)
         worst[sc] = np.max(np.abs(gauge - hub)) / np.max(np.abs(hub))

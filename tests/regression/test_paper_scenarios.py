@@ -16,8 +16,11 @@ from flexarm.control.apidsmc import APIDSMC
 from flexarm.params import SimSettings, plant_preset
 from flexarm.sim.engine import simulate
 
-#: Table III as printed, read as (e_p [deg], e_f [N], RMSE, RMSV [V]) (spec §6)
-TABLE3 = {True: (0.3132, 0.2422, 0.554, 1.8618), False: (0.6520, 0.8060, 1.4580, 7.9284)}
+from flexarm.analysis.metrics import TABLE_III
+
+#: Table III as the package reads it (e_p [deg], e_f [N], RMSE, RMSV [V]) (spec §6)
+TABLE3 = {obs: tuple(TABLE_III["with_do" if obs else "without_do"][k]
+                     for k in ("e_p_deg", "e_f_N", "rmse", "rmsv_V")) for obs in (True, False)}
 
 #: measured here: (e_p, e_f, RMSV, force_final) per (λ, observer)
 PINNED = {

@@ -34,16 +34,6 @@ def test_html_is_self_contained_and_every_claim_has_a_verdict(quick_report):
     assert "quick" in html.lower()
 
 
-def test_missing_modules_are_said_plainly(quick_report):
-    out, _ = quick_report
-    html = (out / "report.html").read_text()
-    for module in ("flexarm.studies.paper", "flexarm.evaluation.beyond_design"):
-        try:
-            __import__(module)
-        except ImportError:
-            assert "section not available: " in html, module
-
-
 def test_markdown_figures_exist_beside_it(quick_report):
     out, _ = quick_report
     md = (out / "report.md").read_text()

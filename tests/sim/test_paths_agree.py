@@ -140,3 +140,22 @@ def test_plant_vector_with_edited_contact_ratio_equals_plant_params():
     assert edited.substeps == direct.substeps
     err, worst = _worst_signal_error(edited, direct)
     assert err < 1e-12, worst
+    assert edited.plant.environment.contact_ratio == 0.5  # the plant that ran
+
+
+def test_plant_vector_run_records_its_plant_and_settling_metric():
+    """Regression: a run given plant_vector recorded `plant` (λ = 0.8), not the vector that
+    ran (λ = 0.7), so λ̂ → 0.7 was compared with 0.8 and its settling time came out NaN."""
+    from flexarm.analysis.metrics import paper_metrics
+    from flexarm.control.apidsmc import APIDSMC
+    from flexarm.plant.layout import P_LAM
+    from flexarm.plant.lumped import plant_array
+
+    p = plant_array(PLANT)
+    p[P_LAM] = 0.7
+    ctrl = APIDSMC(nominal=PLANT)
+    settings = SimSettings(duration=7.0)
+    edited = simulate(PLANT, ctrl, settings, plant_vector=p).raise_for_status()
+    assert edited.plant.environment.contact_ratio == 0.7
+    m = paper_metrics(edited)
+    assert 4.0 < m.lambda_settle_s < 7.0

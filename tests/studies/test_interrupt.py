@@ -31,18 +31,19 @@ def _command(out):
 def test_killed_study_resumes_to_the_uninterrupted_table(tmp_path, short_base):
     out = tmp_path / "mc"
     n_chunks = SAMPLES // CHUNK
-    proc = subprocess.Popen(_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     parts_dir = out / "parts"
     deadline = time.monotonic() + 240
-    try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if parts_dir.is_dir() and len(list(parts_dir.glob("part-*.parquet"))) >= 3:
-                break
-            time.sleep(0.002)
-        os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        proc.wait(timeout=60)
-    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
+    with subprocess.Popen(_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        try:
+            while time.monotonic() < deadline and proc.poll() is None:
+                if parts_dir.is_dir() and len(list(parts_dir.glob("part-*.parquet"))) >= 3:
+                    break
+                time.sleep(0.002)
+            os.kill(proc.pid, signal.SIGKILL)
+        finally:
+            proc.wait(timeout=60)
+        err = proc.stderr.read().decode()
+    assert proc.returncode == -signal.SIGKILL, err
     done = sorted(parts_dir.glob("part-*.parquet"))
     assert 3 <= len(done) < n_chunks, "the study finished before it could be killed"
     assert not (out / "runs.parquet").exists()

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import DEG_PER_RAD
+from ..sim.online_metrics import LAMBDA_SETTLE_TOL  # noqa: F401  (|λ̂ − λ| ≤ it: settled)
 
 #: Table III of the paper, read as (e_p [deg], e_f [N], RMSE, RMSV [V]) as spec §6 says
 #: (the printed header "RMSE RMSV e_f e_p" is garbled: e_p + e_f = RMSE only in this order).
@@ -43,8 +43,6 @@ TABLE_III = {
     "without_do": {"e_p_deg": 0.6520, "e_f_N": 0.8060, "rmse": 1.4580, "rmsv_V": 7.9284},
 }
 
-#: |λ̂ − λ| ≤ this counts as settled (``lambda_settle_s``)
-LAMBDA_SETTLE_TOL = 0.01
 
 
 @dataclass(frozen=True)
@@ -117,10 +115,6 @@ def _desired_angle(result) -> np.ndarray:
     return evaluate(spec, result.t)[0]
 
 
-def _rms(values: np.ndarray, T: float, t_f: float) -> float:
-    return math.sqrt(float(np.sum(np.square(values))) * T / t_f)
-
-
 def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | None = None,
                   desired_force: float | None = None) -> PaperMetrics:
     """Eqs. (54)–(55) and companion numbers of one :class:`~flexarm.sim.result.SimulationResult`.
@@ -162,61 +156,28 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
                                  f"({type(result.controller).__name__}) has none")
     F_d = float(desired_force)
 
-    tol = 1e-6 * T if math.isfinite(T) else 1e-12
+    from ..sim import online_metrics as om
+    from ..sim.engine import event_arrays
+
+    if not math.isfinite(T):
+        raise ParameterError("paper_metrics: the sample time is unknown (one sample, no "
+                             "settings)")
     theta_d = _desired_angle(result)
-    theta_t = np.asarray(result["tip_angle"], dtype=float)
-    force = np.asarray(result["contact_force"], dtype=float)
-    u = np.asarray(result["applied_voltage"], dtype=float)
-    u_cmd = np.asarray(result["command_voltage"], dtype=float)
-    track_deg = (theta_d - theta_t) * DEG_PER_RAD
-
-    in_run = t <= t_f + tol
-    pos = (t >= -tol) & (t <= t_c + tol)
-    frc = (t >= t_p - tol) & in_run
-    e_p = _rms(track_deg[pos], T, t_f)
-    e_f = _rms(F_d - force[frc], T, t_f)
-    rmsv = _rms(u[in_run], T, t_f)
-
     plant = getattr(result, "plant", None)
-    u_sat = plant.motor.saturation_voltage if plant is not None else float(np.max(np.abs(u)))
-    held = t < t_f - tol
-    time_saturated = float(np.count_nonzero(held & (np.abs(u_cmd) >= u_sat))) * T
-
-    t_contact = float(result.contact_time)
-    n_sep = sum(1 for e in result.events if e.kind == "separation")
-    before = t < t_contact if math.isfinite(t_contact) else np.ones_like(t, dtype=bool)
-    free_max = float(np.max(np.abs(track_deg[before]))) if np.any(before) else float("nan")
-
+    u = np.asarray(result["applied_voltage"], dtype=float)
+    mc = np.zeros(om.NMC)
+    mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = t_c, t_p, t_f, F_d
+    mc[om.M_LAM] = plant.environment.contact_ratio if plant is not None else float("nan")
+    mc[om.M_USAT] = (plant.motor.saturation_voltage if plant is not None
+                     else float(np.max(np.abs(u))))
     try:
         lam_hat = np.asarray(result["lambda_hat"], dtype=float)
     except KeyError:
-        lam_hat = None
-    lam_true = plant.environment.contact_ratio if plant is not None else float("nan")
-    if lam_hat is None or lam_hat.size == 0:
-        lam_final = settle = float("nan")
-    else:
-        lam_final = float(lam_hat[-1])
-        ok = np.abs(lam_hat - lam_true) <= LAMBDA_SETTLE_TOL
-        if not ok[-1]:
-            settle = float("nan")
-        else:
-            bad = np.flatnonzero(~ok)
-            settle = float(t[bad[-1] + 1]) if bad.size else float(t[0])
-
-    force_final = float(force[-1])
-    return PaperMetrics(
-        e_p_deg=e_p,
-        e_f_N=e_f,
-        rmse=e_p + e_f,
-        rmsv_V=rmsv,
-        u_max_V=float(np.max(np.abs(u))),
-        time_saturated_s=time_saturated,
-        t_contact_s=t_contact,
-        n_separations=int(n_sep),
-        force_final_N=force_final,
-        force_error_final_pct=100.0 * (force_final - F_d) / F_d,
-        lambda_hat_final=lam_final,
-        lambda_settle_s=settle,
-        free_tracking_error_max_deg=free_max,
-        status=str(result.status),
-    )
+        lam_hat = np.full(t.size, np.nan)
+    ev_t, ev_code = event_arrays(result.events)
+    ma = np.zeros(om.NMA)
+    om.metrics_from_trace(ma, mc, T, t, theta_d, np.asarray(result["tip_angle"], dtype=float),
+                          np.asarray(result["contact_force"], dtype=float),
+                          np.asarray(result["command_voltage"], dtype=float), u, lam_hat,
+                          ev_t, ev_code)
+    return PaperMetrics(**om.metrics_from_accumulator(ma, mc, T), status=str(result.status))

@@ -32,6 +32,7 @@ from ..estimation.fictitious_arm import (
     F_THT,
     NF,
     fict_advance,
+    fict_consts,
     fict_matrix_inverse,
     fict_outputs,
     fict_substeps,
@@ -55,14 +56,13 @@ from ..plant.layout import (
     Y_THM,
 )
 from ..plant.lumped import plant_array
-from .base import CompiledController
+from .base import CompiledController, Internal
 from .impedance import (
     check_target_stiffness,
     impedance_accel,
     impedance_advance,
     target_stiffness,
 )
-from .kinds import CTRL_APIDSMC
 from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
 
 # ---- parameter vector layout: nominal plant vector, then these
@@ -79,18 +79,37 @@ F_ESTIMATE, F_SENSOR = 0, 1
 # ---- state vector layout
 (S_E, S_KP, S_KI, S_KD, S_DHAT, S_EPS, S_DEPS, S_LAM, S_THM_PREV, S_STARTED) = range(10)
 S_F = 10  # fictitious-arm state (NF slots)
-S_W = S_F + NF  # cache of the fictitious arm at one λ̂ (3·NF slots, 6 used):
+S_W = S_F + NF  # cache of the fictitious arm at one λ̂ (6 slots):
 S_C_LAM = S_W  # the λ̂ it holds for (0: none yet; λ̂ > 0 always)
 S_C_NSUB = S_W + 1  # fict_substeps at that λ̂
 S_C_MI = S_W + 2  # M⁻¹ of eq. (13) at that λ̂ (4 slots)
-NCS = S_W + 3 * NF
+NCS = S_W + 6
 
 INTERNALS = (
-    "theta_d", "theta_ref", "theta_ref_rate", "controlled_angle", "error", "error_integral",
-    "sigma", "K_P", "K_I", "K_D", "d_hat", "e_hat", "u_pid", "u_s", "u_n",
-    "lambda_hat", "force_estimate", "target_stiffness", "fict_tip_angle",
-    "fict_contact_angle", "fict_contact", "fict_coupling_torque",
+    Internal("theta_d", "rad", "desired angle θd, eq. (56)"),
+    Internal("theta_ref", "rad", "reference angle θr = θd − ε (Block II)"),
+    Internal("theta_ref_rate", "rad/s", "reference rate θ̇r"),
+    Internal("controlled_angle", "rad", "controlled angle y (fictitious θt or θc)"),
+    Internal("error", "rad", "tracking error e = θr − y"),
+    Internal("error_integral", "rad s", "integral of the error E"),
+    Internal("sigma", "rad/s", "sliding surface σ"),
+    Internal("K_P", "1/s2", "adaptive gain K_P, eq. (39)"),
+    Internal("K_I", "1/s3", "adaptive gain K_I, eq. (39)"),
+    Internal("K_D", "1/s", "adaptive gain K_D, eq. (39)"),
+    Internal("d_hat", "rad/s2", "observer state d̂, eq. (45)"),
+    Internal("e_hat", "rad/s2", "disturbance estimate ê, eq. (38)"),
+    Internal("u_pid", "V", "PID part u_PID, eq. (35)"),
+    Internal("u_s", "V", "sliding-mode part u_s, eq. (36)"),
+    Internal("u_n", "V", "observer part u_n, eq. (43)"),
+    Internal("lambda_hat", "1", "estimated contact ratio λ̂, eq. (24)"),
+    Internal("force_estimate", "N", "force F̂e fed to Block II"),
+    Internal("target_stiffness", "N/rad", "target stiffness k_p, eq. (23)"),
+    Internal("fict_tip_angle", "rad", "fictitious arm tip angle θt^f"),
+    Internal("fict_contact_angle", "rad", "fictitious arm contact-point angle θc^f"),
+    Internal("fict_contact", "1", "fictitious arm in contact (1) or free (0)"),
+    Internal("fict_coupling_torque", "N m", "fictitious arm coupling torque Γ_l^f"),
 )
+INTERNAL_NAMES = tuple(i.name for i in INTERNALS)
 
 
 @njit(cache=True)
@@ -123,13 +142,14 @@ def apidsmc_step(k, t, y, cp, cs, out):
         cs[S_C_MI + 1] = i12
         cs[S_C_MI + 2] = i21
         cs[S_C_MI + 3] = i22
-        cs[S_C_NSUB] = fict_substeps(pn, lam, T)
+        cs[S_C_NSUB] = fict_substeps(pn, lam, T, (i11, i12, i21, i22))
         cs[S_C_LAM] = lam
     mi = (cs[S_C_MI], cs[S_C_MI + 1], cs[S_C_MI + 2], cs[S_C_MI + 3])
-    if k > 0:
-        fict_advance(f, cs[S_THM_PREV], thm, T, pn, lam, mi, int(cs[S_C_NSUB]))
+    C3 = fict_consts(pn, lam, mi)
+    if k > 0 and fict_advance(f, cs[S_THM_PREV], thm, T, C3, int(cs[S_C_NSUB])) < 0:
+        return np.nan  # the fictitious arm chatters: fail the run (status diverged)
     dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
-    ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, pn, lam, mi)
+    ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, C3)
     if f[F_CONTACT] > 0.5:
         lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, y[Y_GL], cp[C_LMIN], cp[C_LMAX])
         cs[S_LAM] = lam
@@ -238,8 +258,8 @@ class APIDSMC(Frozen, CompiledController):
     plant may differ from it.
     """
 
-    kind: ClassVar[int] = CTRL_APIDSMC
-    internal_names: ClassVar[tuple[str, ...]] = INTERNALS
+    step_function: ClassVar = apidsmc_step
+    internals: ClassVar[tuple[Internal, ...]] = INTERNALS
 
     nominal: PlantParams = Field(description="plant model used by the controller and Block III")
     trajectory: Trajectory = Field(default_factory=PaperTrajectory, discriminator="kind")
@@ -252,7 +272,7 @@ class APIDSMC(Frozen, CompiledController):
     KP0: float = Field(_PAPER["KP0"], description="K_P(0) [1/s²]")
     KI0: float = Field(_PAPER["KI0"], description="K_I(0) [1/s³]")
     KD0: float = Field(_PAPER["KD0"], description="K_D(0) [1/s]")
-    eta1: float = Field(_PAPER["eta1"], ge=0, description="η1 of eq. (39) [1/(s·rad²)]")
+    eta1: float = Field(_PAPER["eta1"], ge=0, description="η1 of eq. (39) [1/(s²·rad²)]")
     eta2: float = Field(_PAPER["eta2"], ge=0, description="η2 of eq. (39)")
     eta3: float = Field(_PAPER["eta3"], ge=0, description="η3 of eq. (39)")
     k_s: float = Field(_PAPER["k_s"], ge=0, description="k_s of eq. (36) [1/s]")
@@ -279,6 +299,11 @@ class APIDSMC(Frozen, CompiledController):
         if not lo <= l0 <= hi:
             raise ValueError(f"initial_contact_ratio = {l0!r} must lie in [contact_ratio_min, "
                              f"contact_ratio_max] = [{lo!r}, {hi!r}]")
+        if self.nominal.link_model != "lumped":
+            raise ValueError(
+                f"nominal.link_model = {self.nominal.link_model!r}: the controller's model "
+                "(Block III's fictitious arm, eq. 27) is the lumped link; valid: 'lumped' "
+                "(a beam can be the true plant, not the controller's model)")
         en, li = self.nominal.environment, self.nominal.link
         check_target_stiffness(self.desired_force, en.stiffness, lo, li.length,
                                self.impedance_angle, en.surface_angle)

@@ -1,20 +1,25 @@
-"""What a controller is, for the engine.
+"""What a controller is, for the engine: the open controller protocol.
 
-* A **compiled controller** (:class:`CompiledController`) names a kind in
-  :mod:`flexarm.control.compiled` and supplies its parameter and initial-state
-  vectors; it runs inside the compiled kernel, and its ``stepper`` runs the very
-  same compiled step from Python (for the checking path).
-* A **Python controller** is any object with ``step(k, t, y) -> u`` (sample
-  index, time t_k = k·T [s], measurement vector y of true plant signals laid out
-  as ``flexarm.plant.layout.Y_*``, returning the commanded voltage [V]), an
-  optional ``reset()`` called before a run and an optional ``internal_names``
-  tuple with ``internals`` (a sequence of floats) describing logged internals.
-  It runs in a slower Python loop around the same compiled plant.
+* A **compiled controller** (:class:`CompiledController`) names its compiled step function
+  ``step(k, t, y, cp, cs, out) -> u`` (a numba ``@njit`` function defined at the top level
+  of an importable module: sample index k, time t = k·T [s], measurement vector y laid out
+  as ``flexarm.plant.layout.Y_*``, its parameter vector cp, its state vector cs (updated in
+  place), a row ``out`` for its logged internals; it returns the commanded voltage before
+  saturation) and supplies its parameter and initial-state vectors. The kernel is
+  specialised for that step at compile time (:mod:`flexarm.sim.codegen`): no registry of
+  kinds, no package file to edit. Internals are declared with names and units.
+* A **Python controller** is any object with ``step(k, t, y) -> u`` (y as above), an
+  optional ``reset()`` called before a run and an optional ``internal_names`` tuple with
+  ``internals`` (a sequence of floats) describing logged internals. It runs in a slower
+  Python loop around the same compiled plant.
+
+A compiled controller in a user's own package is found by name through the entry-point
+group ``flexarm.controllers`` (:func:`flexarm.control.registry.controller_class`).
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -24,11 +29,28 @@ class PythonController(Protocol):
     def step(self, k: int, t: float, y: np.ndarray) -> float: ...
 
 
-class CompiledController:
-    """Mixin for controllers with a compiled step; subclasses define the three hooks."""
+class Internal(NamedTuple):
+    """A logged internal signal of a controller."""
 
-    kind: int
-    internal_names: tuple[str, ...] = ()
+    name: str
+    unit: str
+    long_name: str = ""
+
+
+class CompiledController:
+    """Mixin for controllers with a compiled step.
+
+    Subclasses set ``step_function`` (the compiled step), ``internals`` (declared
+    :class:`Internal` signals, in the order the step writes them to ``out``) and define
+    :meth:`parameter_vector` (and :meth:`initial_state` when the step keeps state).
+    """
+
+    step_function: ClassVar = None
+    internals: ClassVar[tuple[Internal, ...]] = ()
+
+    @property
+    def internal_names(self) -> tuple[str, ...]:
+        return tuple(i.name for i in self.internals)
 
     def parameter_vector(self, plant, settings) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -45,7 +67,7 @@ class CompiledStepper:
 
     def __init__(self, controller: CompiledController, plant, settings):
         self.controller = controller
-        self.kind = controller.kind
+        self.step_function = type(controller).step_function
         self.cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         self._cs0 = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float)
         self.internal_names = controller.internal_names
@@ -56,6 +78,4 @@ class CompiledStepper:
         self.cs = self._cs0.copy()
 
     def step(self, k: int, t: float, y: np.ndarray) -> float:
-        from .compiled import controller_step
-
-        return controller_step(self.kind, k, t, y, self.cp, self.cs, self.internals)
+        return self.step_function(k, t, y, self.cp, self.cs, self.internals)

@@ -17,7 +17,6 @@ PD_KP = 0
 PD_KD = 1
 PD_TRAJ = 2
 PD_NP = 2 + NTRAJ
-PD_INTERNALS = ("theta_ref", "error")
 
 
 @njit(cache=True, inline="always")

@@ -8,21 +8,22 @@ import numpy as np
 from pydantic import Field
 
 from .._validation import Frozen
-from .base import CompiledController
-from .basic import PD_INTERNALS, PD_NP
-from .kinds import CTRL_HOLD, CTRL_PD, CTRL_TICK
+from .base import CompiledController, Internal
+from .basic import PD_NP, hold_step, pd_step, tick_step
 from .trajectory import ConstantTrajectory, Trajectory
 
 
 class PDController(Frozen, CompiledController):
     """u = k_p(θd − θm) + k_d(θ̇d − θ̇m), θm the measured motor angle."""
 
-    kind: ClassVar[int] = CTRL_PD
+    step_function: ClassVar = pd_step
     kp: float = Field(ge=0, description="proportional gain [V/rad]")
     kd: float = Field(ge=0, description="derivative gain [V·s/rad]")
     trajectory: Trajectory = Field(default_factory=ConstantTrajectory, discriminator="kind")
 
-    internal_names: ClassVar[tuple[str, ...]] = PD_INTERNALS
+    internals: ClassVar[tuple[Internal, ...]] = (
+        Internal("theta_ref", "rad", "reference angle θd"),
+        Internal("error", "rad", "error θd − θm"))
 
     def parameter_vector(self, plant, settings) -> np.ndarray:
         cp = np.zeros(PD_NP)
@@ -35,7 +36,7 @@ class PDController(Frozen, CompiledController):
 class HoldVoltage(Frozen, CompiledController):
     """Open loop: the same voltage at every sample (u = 0 lets the arm move freely)."""
 
-    kind: ClassVar[int] = CTRL_HOLD
+    step_function: ClassVar = hold_step
     voltage: float = Field(0.0, description="[V]")
 
     def parameter_vector(self, plant, settings) -> np.ndarray:
@@ -45,7 +46,7 @@ class HoldVoltage(Frozen, CompiledController):
 class TickRamp(Frozen, CompiledController):
     """u_k = slope·k — the sample-and-hold convention test signal."""
 
-    kind: ClassVar[int] = CTRL_TICK
+    step_function: ClassVar = tick_step
     slope: float = Field(1.0, description="[V per sample]")
 
     def parameter_vector(self, plant, settings) -> np.ndarray:

@@ -53,6 +53,7 @@ import numpy as np
 import scipy.linalg
 
 from .._jit import njit
+from .._tuples import from_array, into_array
 from .layout import (
     B_EI,
     B_JB,
@@ -92,6 +93,7 @@ from .layout import (
     P_LAM,
     P_M,
     P_N,
+    P_STICK_LAW,
     P_TAU,
     P_THE,
     P_V,
@@ -108,7 +110,7 @@ from .layout import (
     Y_THM,
     Y_THT,
 )
-from .lumped import _sign, slip_direction, stick_margin
+from .lumped import _sign, slip_direction, stick_margin, stuck_slip
 
 X_THM = 0
 X_DTHM = 1
@@ -303,6 +305,84 @@ def mechanical_energy(x, mode, p):
         e += dthm * p[a_b + i] * v + 0.5 * v * v + 0.5 * p[a_w + i] * x[X_ETA + i] ** 2
     xs = p[NP + B_XC] * x[X_ETA + 2 * r]
     return e + 0.5 * p[P_KE] * xs * xs
+
+
+# --------------------------------------------------------------------------- model hooks
+# The link-model interface of flexarm.plant.model over the array functions above (the
+# one definition of the beam): the state tuple is copied into scratch arrays carried in C.
+NAME = "beam"
+KIND = PLANT_BEAM
+EVENTS = (("contact", 1e-10), ("separation", 1e-9), ("stop", 1e-10), ("breakaway", 1e-9))
+EVENT_TOL = (1e-10, 1e-9, 1e-10, 1e-9)
+
+
+@njit(cache=True, inline="always")
+def consts(p, u):
+    """Hook: (p, u, state scratch, rate scratch, mode scratch, event scratch)."""
+    n = state_size(p)
+    return p, u, np.empty(n), np.empty(n), np.zeros(2, dtype=np.int64), np.empty(NEV)
+
+
+@njit(cache=True, inline="always")
+def _load(x, contact, slip, C):
+    xa = C[2]
+    into_array(x, xa)
+    md = C[4]
+    md[MODE_CONTACT] = contact
+    md[MODE_SLIP] = slip
+    return xa, md
+
+
+@njit(cache=True, inline="always")
+def link(x, contact, C):
+    """Hook: (θc, θ̇c, F_e, Γ₀) of :func:`link_state`."""
+    xa, md = _load(x, contact, 0, C)
+    return link_state(xa, contact, C[0])
+
+
+@njit(cache=True, inline="always")
+def deriv(x, contact, slip, C, aux):
+    xa, md = _load(x, contact, slip, C)
+    rhs(xa, md, C[1], C[0], C[3])
+    return from_array(C[3], x)
+
+
+@njit(cache=True, inline="always")
+def events(x, contact, slip, C, aux):
+    xa, md = _load(x, contact, slip, C)
+    g = C[5]
+    event_values(xa, md, C[1], C[0], g)
+    return g[0], g[1], g[2], g[3]
+
+
+@njit(cache=True, inline="always")
+def reset(ev, x, contact, slip, C):
+    xa, md = _load(x, contact, slip, C)
+    apply_event(ev, xa, md, C[1], C[0])
+    return from_array(xa, x), md[MODE_CONTACT], md[MODE_SLIP]
+
+
+@njit(cache=True, inline="always")
+def input_jump(x, contact, slip, C, aux):
+    """Hook: slip mode at a sample instant (the lumped plant's stick law on Γ₀)."""
+    p = C[0]
+    if slip != 0:
+        return slip
+    if p[P_GC] == 0.0:
+        return 1
+    return stuck_slip(p[P_K] * p[P_N] * C[1], aux[3], p[P_GC], p[P_STICK_LAW])
+
+
+@njit(cache=True, inline="always")
+def measure(x, contact, slip, C, aux, y):
+    xa, md = _load(x, contact, slip, C)
+    outputs(xa, md, C[0], y)
+
+
+def state_names(p: np.ndarray) -> tuple[str, ...]:
+    r = int(p[NP + B_NR])
+    return ("θm", "θ̇m", *(f"η{i + 1}" for i in range(r)), *(f"η̇{i + 1}" for i in range(r)),
+            "s")
 
 
 # --------------------------------------------------------------------------- Python side

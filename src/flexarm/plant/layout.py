@@ -109,3 +109,20 @@ def fill_common_slots(p, plant) -> None:
     p[P_THE] = en.surface_angle
     p[P_LAM] = en.contact_ratio
     p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+
+
+def read_common_slots(p, plant):
+    """The inverse of :func:`fill_common_slots`: ``plant`` (a PlantParams) with its motor,
+    friction, link and environment fields replaced by the values in p (validated again)."""
+    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
+    return plant.replace(
+        motor=dict(mo.model_dump(), inertia=float(p[P_J]), viscous_friction=float(p[P_V]),
+                   gear_ratio=float(p[P_N]), torque_constant=float(p[P_K]),
+                   saturation_voltage=float(p[P_USAT])),
+        friction=dict(fr.model_dump(), coulomb_torque=float(p[P_GC]),
+                      law="eq19" if p[P_STICK_LAW] == 1.0 else "karnopp"),
+        link=dict(li.model_dump(), length=float(p[P_L]), tip_mass=float(p[P_M]),
+                  stiffness=float(p[P_C])),  # τ is derived from the damping ratio: kept
+        environment=dict(en.model_dump(), stiffness=float(p[P_KE]), damping=float(p[P_VE]),
+                         surface_angle=float(p[P_THE]), contact_ratio=float(p[P_LAM]),
+                         contact_law="bilateral" if p[P_BILATERAL] == 1.0 else "unilateral"))

@@ -1,7 +1,26 @@
 """Lumped-mass flexible link with actuator, friction and environment (Block I).
 
-Pure, compiled model functions of (state, mode, input, parameters); the fast
-kernel and the SciPy checking path both call exactly these.
+The model is written once, here, in the form the integrators run: compiled functions of
+the state as a tuple of scalars, the contact/slip mode and the per-interval constants
+``C`` (:func:`consts`, the parameter products with the held input). They are the hooks
+of :mod:`flexarm.plant.model`'s link-model interface:
+
+==================  =========================================================================
+hook                what
+==================  =========================================================================
+``consts(p, u)``    the constants of one hold interval (parameter products, K n u)
+``link(x, c, C)``   link outputs (θ̈t, θ̇c, F_e, Γ_l) of eqs. (4), (5), (12)–(14)
+``deriv``           ẋ from the state and the link outputs (eq. 18 for the motor)
+``events``          event functions (one per :data:`EVENTS` entry)
+``reset``           the state and mode after an event
+``input_jump``      the slip mode at a sample instant, when the held input jumps
+``measure``         the measurement vector y (``layout.Y_*``)
+==================  =========================================================================
+
+The array-form functions below (:func:`rhs`, :func:`event_values`, :func:`apply_event`,
+:func:`link_outputs`, :func:`motor_accel`, :func:`link_contact`) call these same hooks:
+the fast loop, the generic loop, the Python loop, the batch, the checking path and Block
+III's fictitious arm all run one definition.
 
 State ``x`` (see :mod:`flexarm.plant.layout`)
 
@@ -18,7 +37,7 @@ slot   symbol    unit        meaning
                              with time constant v_e/k_e after separation)
 =====  ========  ==========  ====================================================
 
-Mode ``mode = (contact, slip)``: contact ∈ {0, 1}; slip ∈ {0 (stuck), +1, −1}.
+Mode ``(contact, slip)``: contact ∈ {0, 1}; slip ∈ {0 (stuck), +1, −1}.
 Input ``u``: the *applied* (already saturated) servo-amplifier voltage [V].
 Signs: angles grow towards the surface; F_e > 0 presses on it.
 """
@@ -35,14 +54,12 @@ from .layout import (
     EV_STOP,
     MODE_CONTACT,
     MODE_SLIP,
-    NEV,
     P_BILATERAL,
     P_C,
     P_GC,
     P_J,
     P_K,
     P_KE,
-    P_KIND,
     P_L,
     P_LAM,
     P_M,
@@ -56,43 +73,62 @@ from .layout import (
     P_THE,
     P_V,
     P_VE,
-    PLANT_INTEGRATOR,
+    PLANT_LUMPED,
     X_DTHM,
-    X_DTHT,
     X_S,
     X_THC,
     X_THM,
     X_THT,
+    Y_CONTACT,
+    Y_DTHC,
+    Y_DTHM,
+    Y_DTHT,
+    Y_FE,
+    Y_GL,
+    Y_SLIP,
+    Y_THC,
+    Y_THM,
+    Y_THT,
 )
 
+NAME = "lumped"
+KIND = PLANT_LUMPED
+#: state slots (θm, θ̇m, θt, θ̇t, θc, s)
+NX = 6
+#: events (name, tolerance): an event fires when its function goes from > 0 to ≤ 0
+#: (direction −1, as SciPy's ``solve_ivp`` events); the tolerance is how far past zero it
+#: may be seen without a bracket before it is applied late: gap [rad], force [N], motor
+#: rate [rad/s], torque [N·m]. The index is the event code (layout ``EV_*``).
+EVENTS = (("contact", 1e-10), ("separation", 1e-9), ("stop", 1e-10), ("breakaway", 1e-9))
+EVENT_TOL = (1e-10, 1e-9, 1e-10, 1e-9)
+NEV = 4
 
-@njit(cache=True, inline="always")
-def free_shape_angle(thm, tht, lam):
-    """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
-    return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
+# ---- the constants tuple C (indices)
+C_ML2 = 0  # m l²
+C_C = 1  # c
+C_TAU = 2  # τ
+C_K2 = 3  # 2c/l
+C_K2TAU = 4  # (2c/l) τ
+C_KEL3 = 5  # k_e λ³ l
+C_3ML = 6  # 3 − λ
+C_KELL = 7  # k_e λ l
+C_VELL = 8  # v_e λ l
+C_LL = 9  # λ l
+C_THE = 10  # θe
+C_I11, C_I12, C_I21, C_I22 = 11, 12, 13, 14  # M⁻¹ of eq. (13)
+C_SHAPE = 15  # λ(3 − λ)/2, free-shape factor
+C_KE = 16  # k_e
+C_VE = 17  # v_e
+C_DRIVE = 18  # K n u
+C_VN2 = 19  # v n²
+C_GC = 20  # Γ_c (0 when the motor is kinematic)
+C_JN2 = 21  # J n²
+C_BILATERAL = 22  # 1 = bilateral contact
+C_STICK_LAW = 23  # 0 Karnopp, 1 eq. (19) literal
+C_KINEMATIC = 24  # 1: θm driven at the constant rate x[1] (Block III's fictitious arm)
 
 
-@njit(cache=True, inline="always")
-def free_contact_rate(thm, dthm, tht, dtht, thc, lam, tau):
-    """θ̇c of the unloaded point λl in free motion.
-
-    Without beam damping θc is the static shape (z = 0, z = θc − shape). With
-    Kelvin–Voigt damping eqs. (9), (11) at F_e = 0 give z + τ ż = 0: a deflection
-    left at separation relaxes with time constant τ instead of vanishing at once.
-    """
-    shape_rate = dthm + 0.5 * lam * (3.0 - lam) * (dtht - dthm)
-    if tau > 0.0:
-        return shape_rate - (thc - free_shape_angle(thm, tht, lam)) / tau
-    return shape_rate
-
-
-@njit(cache=True, inline="always")
-def link_free(thm, dthm, tht, dtht, m, l, c, tau):
-    """Free motion, eq. (14): returns (θ̈t, Γ_l) with m l² θ̈t = Γ_l = c(θm − θt) (+ τ-damping)."""
-    gl = c * ((thm - tht) + tau * (dthm - dtht))
-    return gl / (m * l * l), gl
-
-
+# --------------------------------------------------------------------------- constants
 @njit(cache=True, inline="always")
 def contact_matrix_inverse(m, l, c, tau, ve, lam):
     """M⁻¹ of eq. (13) (with the Kelvin–Voigt term), entries (i11, i12, i21, i22).
@@ -109,95 +145,87 @@ def contact_matrix_inverse(m, l, c, tau, ve, lam):
 
 
 @njit(cache=True, inline="always")
-def link_contact_minv(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam,
-                      i11, i12, i21, i22):
-    """:func:`link_contact` with M⁻¹ given (the hot path: no division)."""
-    l3 = lam * lam * lam * l
-    k2 = 2.0 * c / l
-    dc = ke * l3 * (thc - the)
-    n1 = k2 * (thm - thc) + k2 * tau * dthm - 2.0 * dc
-    n2 = k2 * ((thm - tht) + tau * (dthm - dtht)) - (3.0 - lam) * dc
-    ddtht = i11 * n1 + i12 * n2
-    dthc = i21 * n1 + i22 * n2
-    fe = ke * lam * l * (thc - the) + ve * lam * l * dthc  # eq. (4)
-    gl = m * l * l * ddtht + lam * l * fe  # eq. (5)
-    return ddtht, dthc, fe, gl
+def consts_at(p, u, lam, i11, i12, i21, i22, kinematic):
+    """The constants of one hold interval at contact ratio λ with M⁻¹ = (i11 … i22) given.
 
-
-@njit(cache=True)
-def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
-    """Contact at λl, eqs. (9), (11)–(13) solved as M·(θ̈t, θ̇c) = N.
-
-    Returns (θ̈t, θ̇c, F_e, Γ_l): F_e of eq. (4) (on the environment) and
-    Γ_l = m l² θ̈t + λl F_e of eq. (5). Kelvin–Voigt damping replaces every beam
-    deflection δ by δ + τ δ̇, which adds (2c/l)τ to M₁₂ and (2c/l)τ θ̇m to N₁.
+    ``kinematic``: the motor angle is driven at the constant rate x[1] (no motor dynamics,
+    no friction events): Block III's fictitious arm, the same link driven by θm.
     """
-    i11, i12, i21, i22 = contact_matrix_inverse(m, l, c, tau, ve, lam)
-    return link_contact_minv(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam,
-                             i11, i12, i21, i22)
-
-
-@njit(cache=True, inline="always")
-def link_consts(m, l, c, tau, ke, ve, the, lam, i11, i12, i21, i22):
-    """The parameter products of :func:`link_outputs`, each formed exactly as
-    :func:`link_contact_minv`, :func:`link_free` and :func:`free_contact_rate` form them
-    (so :func:`link_outputs_k` on these is bit for bit those functions)."""
-    l3 = lam * lam * lam * l
-    k2 = 2.0 * c / l
-    return (m * l * l,  # 0 m l²
-            c,  # 1
-            tau,  # 2
-            k2,  # 3 2c/l
-            k2 * tau,  # 4
-            ke * l3,  # 5 k_e λ³l
-            3.0 - lam,  # 6
-            ke * lam * l,  # 7
-            ve * lam * l,  # 8
-            lam * l,  # 9
-            the,  # 10
-            i11, i12, i21, i22,  # 11..14 M⁻¹
-            0.5 * lam * (3.0 - lam),  # 15 free-shape factor
-            ke,  # 16
-            ve)  # 17
-
-
-@njit(cache=True, inline="always")
-def link_outputs_k(thm, dthm, tht, dtht, thc, contact, C):
-    """(θ̈t, θ̇c, F_e, Γ_l) as :func:`link_outputs`, with C = :func:`link_consts` (C may
-    carry more entries after index 17)."""
-    if contact:
-        dc = C[5] * (thc - C[10])
-        n1 = C[3] * (thm - thc) + C[4] * dthm - 2.0 * dc
-        n2 = C[3] * ((thm - tht) + C[2] * (dthm - dtht)) - C[6] * dc
-        ddtht = C[11] * n1 + C[12] * n2
-        dthc = C[13] * n1 + C[14] * n2
-        fe = C[7] * (thc - C[10]) + C[8] * dthc
-        gl = C[0] * ddtht + C[9] * fe
-        return ddtht, dthc, fe, gl
-    tau = C[2]
-    gl = C[1] * ((thm - tht) + tau * (dthm - dtht))
-    ddtht = gl / C[0]
-    dthc = dthm + C[15] * (dtht - dthm)
-    if tau > 0.0:
-        dthc = dthc - (thc - (thm + C[15] * (tht - thm))) / tau
-    return ddtht, dthc, 0.0, gl
-
-
-@njit(cache=True, inline="always")
-def link_outputs(x, contact, p):
-    """(θ̈t, θ̇c, F_e, Γ_l) of the plant's link in its current contact mode."""
     m = p[P_M]
     l = p[P_L]
     c = p[P_C]
     tau = p[P_TAU]
-    lam = p[P_LAM]
+    ke = p[P_KE]
+    n = p[P_N]
+    l3 = lam * lam * lam * l
+    k2 = 2.0 * c / l
+    return (m * l * l, c, tau, k2, k2 * tau, ke * l3, 3.0 - lam, ke * lam * l,
+            p[P_VE] * lam * l, lam * l, p[P_THE], i11, i12, i21, i22,
+            0.5 * lam * (3.0 - lam), ke, p[P_VE],
+            p[P_K] * n * u, p[P_V] * n * n, 0.0 if kinematic else p[P_GC], p[P_J] * n * n,
+            p[P_BILATERAL], p[P_STICK_LAW], 1.0 if kinematic else 0.0)
+
+
+@njit(cache=True, inline="always")
+def consts(p, u):
+    """Hook: the constants of a hold interval with input u (the plant's own λ and M⁻¹)."""
+    return consts_at(p, u, p[P_LAM], p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22], False)
+
+
+# --------------------------------------------------------------------------- the model
+@njit(cache=True, inline="always")
+def link(x, contact, C):
+    """Hook: (θ̈t, θ̇c, F_e, Γ_l) of the link in its contact mode.
+
+    Contact at λl, eqs. (9), (11)–(13) solved as M·(θ̈t, θ̇c) = N, with F_e of eq. (4) (on
+    the environment) and Γ_l = m l² θ̈t + λl F_e of eq. (5); Kelvin–Voigt damping replaces
+    every beam deflection δ by δ + τ δ̇ (adds (2c/l)τ to M₁₂ and (2c/l)τ θ̇m to N₁).
+    Free motion, eq. (14): m l² θ̈t = Γ_l = c(θm − θt) (+ τ-damping); θc is the static
+    shape, or with τ > 0 relaxes to it as z + τż = 0 (eqs. 9, 11 at F_e = 0).
+    """
+    thm = x[0]
+    dthm = x[1]
+    tht = x[2]
+    dtht = x[3]
+    thc = x[4]
     if contact:
-        return link_contact_minv(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC],
-                                 m, l, c, tau, p[P_KE], p[P_VE], p[P_THE], lam,
-                                 p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22])
-    ddtht, gl = link_free(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], m, l, c, tau)
-    return ddtht, free_contact_rate(x[X_THM], x[X_DTHM], x[X_THT], x[X_DTHT], x[X_THC], lam,
-                                    tau), 0.0, gl
+        dc = C[C_KEL3] * (thc - C[C_THE])
+        n1 = C[C_K2] * (thm - thc) + C[C_K2TAU] * dthm - 2.0 * dc
+        n2 = C[C_K2] * ((thm - tht) + C[C_TAU] * (dthm - dtht)) - C[C_3ML] * dc
+        ddtht = C[C_I11] * n1 + C[C_I12] * n2
+        dthc = C[C_I21] * n1 + C[C_I22] * n2
+        fe = C[C_KELL] * (thc - C[C_THE]) + C[C_VELL] * dthc  # eq. (4)
+        gl = C[C_ML2] * ddtht + C[C_LL] * fe  # eq. (5)
+        return ddtht, dthc, fe, gl
+    tau = C[C_TAU]
+    gl = C[C_C] * ((thm - tht) + tau * (dthm - dtht))  # eq. (14)
+    ddtht = gl / C[C_ML2]
+    dthc = dthm + C[C_SHAPE] * (dtht - dthm)
+    if tau > 0.0:
+        dthc = dthc - (thc - (thm + C[C_SHAPE] * (tht - thm))) / tau
+    return ddtht, dthc, 0.0, gl
+
+
+@njit(cache=True, inline="always")
+def motor_accel_c(dthm, gl, slip, C):
+    """θ̈m from eq. (18): J n² θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ_l (0 while stuck)."""
+    if slip == 0 or C[C_KINEMATIC] != 0.0:
+        return 0.0
+    return (C[C_DRIVE] - C[C_VN2] * dthm - C[C_GC] * slip - gl) / C[C_JN2]
+
+
+@njit(cache=True, inline="always")
+def deriv(x, contact, slip, C, aux):
+    """Hook: ẋ from the state and the link outputs ``aux`` = :func:`link` (x, contact, C)."""
+    ddtht, dthc, fe, gl = aux
+    dthm = x[1]
+    d0 = dthm if slip != 0 else 0.0
+    d1 = motor_accel_c(dthm, gl, slip, C)
+    if contact:
+        d5 = dthc
+    else:
+        d5 = -x[5] * C[C_KE] / C[C_VE]  # massless surface relaxing to θe
+    return d0, d1, x[3], ddtht, dthc, d5
 
 
 @njit(cache=True, inline="always")
@@ -206,121 +234,106 @@ def _sign(v):
 
 
 @njit(cache=True, inline="always")
-def stick_margin(u, gl, p):
+def stick_margin_c(drive, gl, law):
     """Torque the friction must hold for the motor to stay stuck (load side) [N·m], ≥ 0.
 
-    Karnopp: |K n u − Γ_l|. Eq. (19) literal variant: the paper's test on |K n u| alone,
-    and, as no law can start the motor against its net torque, also |K n u − Γ_l|:
+    Karnopp: |K n u − Γ_l|. Eq. (19) literal variant (law 1): the paper's test on |K n u|
+    alone, and, as no law can start the motor against its net torque, also |K n u − Γ_l|:
     the motor breaks away only when both exceed Γ_c (spec §2, friction).
     """
-    drive = p[P_K] * p[P_N] * u
     net = abs(drive - gl)
-    if p[P_STICK_LAW] == 1.0:
+    if law == 1.0:
         return min(abs(drive), net)
     return net
 
 
 @njit(cache=True, inline="always")
-def slip_direction(u, gl, p):
+def stuck_slip(drive, gl, gc, law):
     """Mode a motor at rest takes: 0 (stuck) or the sign of its net torque K n u − Γ_l."""
-    if stick_margin(u, gl, p) <= p[P_GC]:
+    if stick_margin_c(drive, gl, law) <= gc:
         return 0
-    return _sign(p[P_K] * p[P_N] * u - gl)
+    return _sign(drive - gl)
 
 
 @njit(cache=True, inline="always")
-def motor_accel(u, dthm, gl, slip, p):
-    """θ̈m from eq. (18): J n² θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ_l (0 while stuck)."""
-    if slip == 0:
-        return 0.0
-    n = p[P_N]
-    return (p[P_K] * n * u - p[P_V] * n * n * dthm - p[P_GC] * slip - gl) / (p[P_J] * n * n)
+def events(x, contact, slip, C, aux):
+    """Hook: the event functions (fire on > 0 → ≤ 0; inactive ones hold +1).
 
-
-@njit(cache=True, inline="always")
-def rhs(x, mode, u, p, dx):
-    """ẋ = f(x, mode, u) written into ``dx``."""
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        dx[:] = 0.0
-        dx[X_THM] = u
-        return
-    contact = mode[MODE_CONTACT]
-    slip = mode[MODE_SLIP]
-    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
-    dx[X_THM] = x[X_DTHM] if slip != 0 else 0.0
-    dx[X_DTHM] = motor_accel(u, x[X_DTHM], gl, slip, p)
-    dx[X_THT] = x[X_DTHT]
-    dx[X_DTHT] = ddtht
-    dx[X_THC] = dthc
-    if contact:
-        dx[X_S] = dthc
-    else:
-        dx[X_S] = -x[X_S] * p[P_KE] / p[P_VE]  # massless surface relaxing to θe
-
-
-@njit(cache=True)
-def event_values(x, mode, u, p, g):
-    """Event functions; an event fires when its value goes from > 0 to ≤ 0.
-
-    g[EV_CONTACT]    gap θe + s − θc (free motion)
-    g[EV_SEPARATION] F_e (unilateral contact)
-    g[EV_STOP]       slip·θ̇m (slipping motor)
-    g[EV_BREAKAWAY]  Γ_c − |stick torque| (stuck motor)
-    Inactive events hold +1.
+    contact: gap θe + s − θc (free); separation: F_e (unilateral contact); stop: slip·θ̇m
+    (slipping motor); breakaway: Γ_c − stick margin (stuck motor).
     """
-    for i in range(NEV):
-        g[i] = 1.0
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        return
-    contact = mode[MODE_CONTACT]
-    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
+    fe = aux[2]
+    gl = aux[3]
+    g0 = 1.0
+    g1 = 1.0
+    g2 = 1.0
+    g3 = 1.0
     if contact == 0:
-        g[EV_CONTACT] = p[P_THE] + x[X_S] - x[X_THC]
-    elif p[P_BILATERAL] == 0.0:
-        g[EV_SEPARATION] = fe
-    if p[P_GC] > 0.0:
-        if mode[MODE_SLIP] != 0:
-            g[EV_STOP] = mode[MODE_SLIP] * x[X_DTHM]
+        g0 = C[C_THE] + x[5] - x[4]
+    elif C[C_BILATERAL] == 0.0:
+        g1 = fe
+    if C[C_GC] > 0.0:
+        if slip != 0:
+            g2 = slip * x[1]
         else:
-            g[EV_BREAKAWAY] = p[P_GC] - stick_margin(u, gl, p)
-
-
-@njit(cache=True)
-def apply_event(ev, x, mode, u, p):
-    """Switch the mode at an event; θc, θm and θt stay continuous."""
-    if ev == EV_CONTACT:
-        mode[MODE_CONTACT] = 1
-        x[X_S] = x[X_THC] - p[P_THE]
-    elif ev == EV_SEPARATION:
-        mode[MODE_CONTACT] = 0
-        if p[P_TAU] == 0.0:  # F_e = 0 puts θc on the static shape (up to round-off)
-            x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
-        x[X_S] = x[X_THC] - p[P_THE]  # the surface starts relaxing from the contact point
-    elif ev == EV_STOP:
-        x[X_DTHM] = 0.0
-        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-        mode[MODE_SLIP] = slip_direction(u, gl, p)
-    elif ev == EV_BREAKAWAY:
-        ddtht, dthc, fe, gl = link_outputs(x, mode[MODE_CONTACT], p)
-        # at the crossing the margin equals Γ_c; the net torque gives the direction
-        mode[MODE_SLIP] = _sign(p[P_K] * p[P_N] * u - gl)
+            g3 = C[C_GC] - stick_margin_c(C[C_DRIVE], gl, C[C_STICK_LAW])
+    return g0, g1, g2, g3
 
 
 @njit(cache=True, inline="always")
-def stuck_load_torque(x, contact, p):
-    """Γ_l the link puts on a stuck motor (the load side of the stick test)."""
-    ddtht, dthc, fe, gl = link_outputs(x, contact, p)
-    return gl
+def reset(ev, x, contact, slip, C):
+    """Hook: (x, contact, slip) after event ``ev``; θm, θt and θc stay continuous."""
+    x0, x1, x2, x3, x4, x5 = x
+    if ev == EV_CONTACT:
+        contact = 1
+        x5 = x4 - C[C_THE]
+    elif ev == EV_SEPARATION:
+        contact = 0
+        if C[C_TAU] == 0.0:  # F_e = 0 puts θc on the static shape (up to round-off)
+            x4 = x0 + C[C_SHAPE] * (x2 - x0)
+        x5 = x4 - C[C_THE]  # the surface starts relaxing from the contact point
+    elif ev == EV_STOP:
+        x1 = 0.0
+        gl = link((x0, x1, x2, x3, x4, x5), contact, C)[3]
+        slip = stuck_slip(C[C_DRIVE], gl, C[C_GC], C[C_STICK_LAW])
+    elif ev == EV_BREAKAWAY:
+        gl = link(x, contact, C)[3]
+        # at the crossing the margin equals Γ_c; the net torque gives the direction
+        slip = _sign(C[C_DRIVE] - gl)
+    return (x0, x1, x2, x3, x4, x5), contact, slip
+
+
+@njit(cache=True, inline="always")
+def input_jump(x, contact, slip, C, aux):
+    """Hook: the slip mode at a sample instant, the new input held (a stuck motor may break
+    away); without friction the motor is never stuck."""
+    if slip != 0 or C[C_KINEMATIC] != 0.0:
+        return slip
+    if C[C_GC] == 0.0:
+        return 1
+    return stuck_slip(C[C_DRIVE], aux[3], C[C_GC], C[C_STICK_LAW])
+
+
+@njit(cache=True, inline="always")
+def measure(x, contact, slip, C, aux, y):
+    """Hook: the true plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip)."""
+    y[Y_THM] = x[0]
+    y[Y_DTHM] = x[1]
+    y[Y_THT] = x[2]
+    y[Y_DTHT] = x[3]
+    y[Y_THC] = x[4]
+    y[Y_DTHC] = aux[1]
+    y[Y_FE] = aux[2]
+    y[Y_GL] = aux[3]
+    y[Y_CONTACT] = contact
+    y[Y_SLIP] = slip
 
 
 @njit(cache=True)
 def initial_mode(x, p, mode):
-    """Mode of an initial state: in contact if the free shape already touches the surface."""
+    """Mode of an initial state (array): in contact if the free shape already touches."""
     mode[MODE_CONTACT] = 0
     mode[MODE_SLIP] = 0
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        mode[MODE_SLIP] = 1
-        return
     x[X_THC] = free_shape_angle(x[X_THM], x[X_THT], p[P_LAM])
     if x[X_THC] >= p[P_THE] + x[X_S]:
         mode[MODE_CONTACT] = 1
@@ -329,14 +342,102 @@ def initial_mode(x, p, mode):
         mode[MODE_SLIP] = _sign(x[X_DTHM])
 
 
+# ------------------------------------------------- array forms (wrappers of the hooks)
+@njit(cache=True, inline="always")
+def _tuple(x):
+    return x[0], x[1], x[2], x[3], x[4], x[5]
+
+
+@njit(cache=True, inline="always")
+def free_shape_angle(thm, tht, lam):
+    """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
+    return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
+
+
+@njit(cache=True)
+def link_outputs(x, contact, p):
+    """(θ̈t, θ̇c, F_e, Γ_l) of the plant's link (array state) in its contact mode."""
+    return link(_tuple(x), contact, consts(p, 0.0))
+
+
+@njit(cache=True)
+def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
+    """(θ̈t, θ̇c, F_e, Γ_l) in contact at λl for the given link and surface (:func:`link`)."""
+    p = np.zeros(P_MI22 + 1)
+    p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_KE], p[P_VE], p[P_THE], p[P_N] = (
+        m, l, c, tau, ke, ve, the, 1.0)
+    i11, i12, i21, i22 = contact_matrix_inverse(m, l, c, tau, ve, lam)
+    C = consts_at(p, 0.0, lam, i11, i12, i21, i22, False)
+    return link((thm, dthm, tht, dtht, thc, 0.0), 1, C)
+
+
+@njit(cache=True)
+def motor_accel(u, dthm, gl, slip, p):
+    """θ̈m of eq. (18) for input u (array-side form of :func:`motor_accel_c`)."""
+    return motor_accel_c(dthm, gl, slip, consts(p, u))
+
+
+@njit(cache=True)
+def slip_direction(u, gl, p):
+    """Mode a motor at rest takes under input u: 0 (stuck) or the sign of K n u − Γ_l."""
+    return stuck_slip(p[P_K] * p[P_N] * u, gl, p[P_GC], p[P_STICK_LAW])
+
+
+@njit(cache=True)
+def stick_margin(u, gl, p):
+    """:func:`stick_margin_c` for input u and plant vector p [N·m]."""
+    return stick_margin_c(p[P_K] * p[P_N] * u, gl, p[P_STICK_LAW])
+
+
+@njit(cache=True)
+def rhs(x, mode, u, p, dx):
+    """ẋ = f(x, mode, u) written into ``dx`` (array form of :func:`deriv`)."""
+    C = consts(p, u)
+    xt = _tuple(x)
+    d = deriv(xt, mode[MODE_CONTACT], mode[MODE_SLIP], C, link(xt, mode[MODE_CONTACT], C))
+    for i in range(NX):
+        dx[i] = d[i]
+
+
+@njit(cache=True)
+def event_values(x, mode, u, p, g):
+    """The event functions of :func:`events` into ``g`` (array form)."""
+    C = consts(p, u)
+    xt = _tuple(x)
+    e = events(xt, mode[MODE_CONTACT], mode[MODE_SLIP], C, link(xt, mode[MODE_CONTACT], C))
+    for i in range(NEV):
+        g[i] = e[i]
+
+
+@njit(cache=True)
+def apply_event(ev, x, mode, u, p):
+    """Switch the mode at event ``ev`` (array form of :func:`reset`)."""
+    xn, contact, slip = reset(ev, _tuple(x), mode[MODE_CONTACT], mode[MODE_SLIP], consts(p, u))
+    for i in range(NX):
+        x[i] = xn[i]
+    mode[MODE_CONTACT] = contact
+    mode[MODE_SLIP] = slip
+
+
+@njit(cache=True)
+def stuck_load_torque(x, contact, p):
+    """Γ_l the link puts on a stuck motor (the load side of the stick test)."""
+    return link_outputs(x, contact, p)[3]
+
+
+# --------------------------------------------------------------------------- diagnostics
 @njit(cache=True)
 def mechanical_energy(x, mode, p):
-    """Kinetic + beam strain + surface spring energy [J] (dissipated by friction, v, v_e, τ)."""
+    """Kinetic + beam strain + surface spring energy [J] (dissipated by friction, v, v_e, τ).
+
+    Written independently of :func:`link` (the cantilever's compliance matrix), so energy
+    tests check the model rather than a copy of it.
+    """
     n = p[P_N]
     m = p[P_M]
     l = p[P_L]
     lam = p[P_LAM]
-    kin = 0.5 * p[P_J] * n * n * x[X_DTHM] ** 2 + 0.5 * m * l * l * x[X_DTHT] ** 2
+    kin = 0.5 * p[P_J] * n * n * x[X_DTHM] ** 2 + 0.5 * m * l * l * x[3] ** 2
     # cantilever (EI = c l/3) loaded at λl and l: energy ½ yᵀ C⁻¹ y
     ei = p[P_C] * l / 3.0
     c11 = (lam * l) ** 3 / (3.0 * ei)
@@ -350,36 +451,50 @@ def mechanical_energy(x, mode, p):
     return kin + strain + surface
 
 
+@njit(cache=True)
+def contact_stiff_rate(p, lam, i21, i22):
+    """≈ |fastest eigenvalue| of contact at λl: |∂θ̇c/∂θc| of eq. (12) [1/s], from M⁻¹.
+
+    Within 2 % of the true value for the paper's arm (−255 s⁻¹ at λ = 0.8,
+    −1.7·10³ s⁻¹ at 0.95); used to choose the fictitious arm's sub-steps cheaply.
+    """
+    l3 = lam * lam * lam * p[P_L]
+    k2 = 2.0 * p[P_C] / p[P_L]
+    ke = p[P_KE]
+    return abs(i21 * (-k2 - 2.0 * ke * l3) + i22 * (-(3.0 - lam) * ke * l3))
+
+
+# --------------------------------------------------------------------------- Python side
 def plant_array(plant) -> np.ndarray:
     """Flatten validated :class:`flexarm.params.PlantParams` into the kernel's vector."""
-    from .layout import NP, PLANT_LUMPED, fill_common_slots
+    from .layout import NP, fill_common_slots
 
     p = np.zeros(NP)
-    p[P_KIND] = PLANT_LUMPED
+    p[0] = PLANT_LUMPED
     fill_common_slots(p, plant)
     return with_derived(p)
 
 
 def with_derived(p: np.ndarray) -> np.ndarray:
     """Fill the derived slots (M⁻¹ of eq. 13) of a plant vector from its primary ones."""
-    if p[P_KIND] != PLANT_INTEGRATOR:
-        p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22] = contact_matrix_inverse(
-            p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_VE], p[P_LAM])
+    p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22] = contact_matrix_inverse(
+        p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_VE], p[P_LAM])
     return p
 
 
-@njit(cache=True)
-def contact_stiff_rate(m, l, c, tau, ke, ve, lam):
-    """≈ |fastest eigenvalue| of contact at λl: |∂θ̇c/∂θc| of eq. (12) [1/s].
+def initial_state(p: np.ndarray, initial) -> np.ndarray:
+    """State vector of an :class:`~flexarm.params.InitialState` (link undeflected)."""
+    x = np.zeros(NX)
+    x[X_THM] = initial.motor_angle
+    x[X_DTHM] = initial.motor_rate
+    x[X_THT] = initial.tip_angle
+    x[3] = initial.tip_rate
+    return x
 
-    Within 2 % of the true value for the paper's arm (−255 s⁻¹ at λ = 0.8,
-    −1.7·10³ s⁻¹ at 0.95); used to choose sub-steps cheaply inside the kernel.
-    """
-    l3 = lam * lam * lam * l
-    k2 = 2.0 * c / l
-    m11 = m * l * lam * (3.0 - lam)
-    m12 = 2.0 * ve * l3 + k2 * tau
-    m21 = 2.0 * m * l
-    m22 = (3.0 - lam) * ve * l3
-    det = m11 * m22 - m12 * m21
-    return abs((m11 * (-(3.0 - lam) * ke * l3) - m21 * (-k2 - 2.0 * ke * l3)) / det)
+
+def state_size(p: np.ndarray) -> int:
+    return NX
+
+
+def state_names(p: np.ndarray) -> tuple[str, ...]:
+    return ("θm", "θ̇m", "θt", "θ̇t", "θc", "s")

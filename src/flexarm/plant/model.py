@@ -1,56 +1,69 @@
-"""One interface over the plant kinds, for the integrators and the kernel.
+"""The link-model interface: which models there are, and the array-side functions of each.
 
-Every function dispatches on ``p[P_KIND]`` to the model module of that kind
-(:mod:`flexarm.plant.lumped`; the integrator test plant ẋ = u lives in the
-lumped module's functions; :mod:`flexarm.plant.beam_plant` for the distributed beam).
-The state size depends on the kind (:func:`state_size`); the measurement vector y
-(layout ``Y_*``) is common.
+A link model is a module that supplies the compiled hooks of
+:mod:`flexarm.plant.lumped`'s table (``consts``, ``link``, ``deriv``, ``events``, ``reset``,
+``input_jump``, ``measure``, ``initial_mode``), its declared ``EVENTS``/``EVENT_TOL``/``NEV``
+(the common event codes of :mod:`flexarm.plant.layout`), ``NAME``, ``KIND`` (the code in
+the plant vector's kind slot) and the Python-side ``plant_array``, ``with_derived``,
+``initial_state`` and ``state_size``. The integrator and the closed loop are written once
+over the hooks (:mod:`flexarm.sim.advance`, :mod:`flexarm.sim.loop`) and instantiated per
+model by :mod:`flexarm.sim.codegen`.
+
+Adding a model: write its module, add one line to :data:`LINK_MODELS`.
 """
 
 from __future__ import annotations
 
+import importlib
+from types import ModuleType
+
 import numpy as np
 
-from .._jit import njit
-from . import beam_plant, lumped
-from .layout import (
-    MODE_CONTACT,
-    MODE_SLIP,
-    NX,
-    P_GC,
-    P_KIND,
-    PLANT_BEAM,
-    PLANT_INTEGRATOR,
-    X_DTHM,
-    X_DTHT,
-    X_THC,
-    X_THM,
-    X_THT,
-    Y_CONTACT,
-    Y_DTHC,
-    Y_DTHM,
-    Y_DTHT,
-    Y_FE,
-    Y_GL,
-    Y_SLIP,
-    Y_THC,
-    Y_THM,
-    Y_THT,
-)
+from ..errors import ParameterError
+from .layout import P_KIND
+
+#: link models: name → module (one line per model)
+LINK_MODELS = {
+    "lumped": "flexarm.plant.lumped",
+    "beam": "flexarm.plant.beam_plant",
+    "integrator": "flexarm.plant.integrator",
+}
 
 
-@njit(cache=True)
-def state_size(p):
-    if p[P_KIND] == PLANT_BEAM:
-        return beam_plant.state_size(p)
-    return NX
+def model_named(name: str) -> ModuleType:
+    """The module of the link model called ``name``."""
+    if name not in LINK_MODELS:
+        raise ParameterError(f"link_model = {name!r}: valid link models are "
+                             f"{sorted(LINK_MODELS)}")
+    return importlib.import_module(LINK_MODELS[name])
+
+
+def model_of(p: np.ndarray) -> ModuleType:
+    """The link-model module of plant vector ``p`` (by its kind slot)."""
+    kind = float(p[P_KIND]) if len(p) else None
+    for name in LINK_MODELS:
+        mod = model_named(name)
+        if kind == mod.KIND:
+            return mod
+    codes = {model_named(n).KIND: n for n in LINK_MODELS}
+    raise ParameterError(f"plant_vector kind slot p[{P_KIND}] = {kind!r}: valid kinds are "
+                         f"{codes}")
+
+
+def state_size(p: np.ndarray) -> int:
+    return int(model_of(p).state_size(p))
+
+
+def compiled(p: np.ndarray) -> ModuleType:
+    """The compiled integrator instance (:mod:`flexarm.sim.advance`) of p's link model."""
+    from ..sim.codegen import advance_module
+
+    return advance_module(model_of(p), state_size(p))
 
 
 def plant_vector(plant) -> np.ndarray:
-    """Kernel parameter vector of validated :class:`~flexarm.params.PlantParams`, any link model."""
-    if plant.link_model == "beam":
-        return beam_plant.plant_array(plant)
-    return lumped.plant_array(plant)
+    """Kernel parameter vector of validated :class:`~flexarm.params.PlantParams`."""
+    return model_named(plant.link_model).plant_array(plant)
 
 
 def with_derived(p: np.ndarray) -> np.ndarray:
@@ -61,30 +74,18 @@ def with_derived(p: np.ndarray) -> np.ndarray:
     """
     q = np.array(p, dtype=float, copy=True)
     if q.ndim != 1 or not np.all(np.isfinite(q)):
-        from ..errors import ParameterError
         raise ParameterError(f"plant_vector must be a finite 1-D vector; got {p!r}")
-    if q.size and q[P_KIND] == PLANT_BEAM:
-        return beam_plant.with_derived(q)
-    return lumped.with_derived(q)
+    return model_of(q).with_derived(q)
 
 
 def initial_state(p: np.ndarray, initial) -> np.ndarray:
     """State vector of an :class:`~flexarm.params.InitialState` for plant vector p (rigid-body
     angles and rates of the motor and tip; the link starts undeflected beyond that)."""
-    if p[P_KIND] == PLANT_BEAM:
-        return beam_plant.initial_state(p, initial)
-    x = np.zeros(state_size(p))
-    x[X_THM] = initial.motor_angle
-    x[X_DTHM] = initial.motor_rate
-    x[X_THT] = initial.tip_angle
-    x[X_DTHT] = initial.tip_rate
-    return x
+    return model_of(p).initial_state(p, initial)
 
 
 def fastest_rate(p: np.ndarray) -> float:
     """|fastest eigenvalue| of the plant linearised at rest, free and in contact [1/s]."""
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        return 0.0
     n = state_size(p)
     rate = 0.0
     for contact in (0, 1):
@@ -103,79 +104,29 @@ def fastest_rate(p: np.ndarray) -> float:
     return rate
 
 
-@njit(cache=True)
-def rhs(x, mode, u, p, dx):
-    if p[P_KIND] == PLANT_BEAM:
-        beam_plant.rhs(x, mode, u, p, dx)
-        return
-    lumped.rhs(x, mode, u, p, dx)
+# ---- the compiled array-form functions of p's model (for Python callers and tests)
+def rhs(x, mode, u, p, dx) -> None:
+    """ẋ = f(x, mode, u) into dx."""
+    compiled(p).rhs(x, mode, u, p, dx)
 
 
-@njit(cache=True)
-def event_values(x, mode, u, p, g):
-    if p[P_KIND] == PLANT_BEAM:
-        beam_plant.event_values(x, mode, u, p, g)
-        return
-    lumped.event_values(x, mode, u, p, g)
+def event_values(x, mode, u, p, g) -> None:
+    compiled(p).event_values(x, mode, u, p, g)
 
 
-@njit(cache=True)
-def apply_event(ev, x, mode, u, p):
-    if p[P_KIND] == PLANT_BEAM:
-        beam_plant.apply_event(ev, x, mode, u, p)
-        return
-    lumped.apply_event(ev, x, mode, u, p)
+def apply_event(ev, x, mode, u, p) -> None:
+    compiled(p).apply_event(ev, x, mode, u, p)
 
 
-@njit(cache=True, inline="always")
-def update_mode_for_input(x, mode, u, p):
-    """At a sample instant the held input jumps: a stuck motor may break away.
-
-    Returns True when the stick/slip mode changed. The stick law is the plant's
-    (:func:`flexarm.plant.lumped.slip_direction`); only the load torque depends on the model.
-    """
-    if p[P_KIND] == PLANT_INTEGRATOR or mode[MODE_SLIP] != 0:
-        return False
-    if p[P_GC] == 0.0:
-        mode[MODE_SLIP] = 1  # no friction: the sign is irrelevant, never stuck
-        return True
-    if p[P_KIND] == PLANT_BEAM:
-        gl = beam_plant.stuck_load_torque(x, mode[MODE_CONTACT], p)
-    else:
-        gl = lumped.stuck_load_torque(x, mode[MODE_CONTACT], p)
-    slip = lumped.slip_direction(u, gl, p)
-    if slip != 0:
-        mode[MODE_SLIP] = slip
-        return True
-    return False
-
-@njit(cache=True)
-def initial_mode(x, p, mode):
-    if p[P_KIND] == PLANT_BEAM:
-        beam_plant.initial_mode(x, p, mode)
-        return
-    lumped.initial_mode(x, p, mode)
+def initial_mode(x, p, mode) -> None:
+    compiled(p).initial_mode(x, p, mode)
 
 
-@njit(cache=True, inline="always")
-def outputs(x, mode, p, y):
+def outputs(x, mode, p, y) -> None:
     """True plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip) into y."""
-    if p[P_KIND] == PLANT_BEAM:
-        beam_plant.outputs(x, mode, p, y)
-        return
-    y[Y_THM] = x[X_THM]
-    y[Y_DTHM] = x[X_DTHM]
-    y[Y_THT] = x[X_THT]
-    y[Y_DTHT] = x[X_DTHT]
-    y[Y_THC] = x[X_THC]
-    if p[P_KIND] == PLANT_INTEGRATOR:
-        y[Y_DTHC] = 0.0
-        y[Y_FE] = 0.0
-        y[Y_GL] = 0.0
-    else:
-        ddtht, dthc, fe, gl = lumped.link_outputs(x, mode[MODE_CONTACT], p)
-        y[Y_DTHC] = dthc
-        y[Y_FE] = fe
-        y[Y_GL] = gl
-    y[Y_CONTACT] = mode[MODE_CONTACT]
-    y[Y_SLIP] = mode[MODE_SLIP]
+    compiled(p).outputs(x, mode, p, y)
+
+
+def update_mode_for_input(x, mode, u, p) -> bool:
+    """At a sample instant the held input jumps: a stuck motor may break away."""
+    return bool(compiled(p).update_mode_for_input(x, mode, u, p))

@@ -15,7 +15,7 @@ from ..analysis.metrics import TABLE_III
 from ..params import DEG_PER_RAD
 
 #: the scenarios behind these sections: λ → (with DO, without DO)
-NOMINAL_SCENARIOS = {0.8: ("paper-08", "paper-08-no-do"), 0.7: ("paper-07", "paper-07-no-do")}
+from ..scenarios import PAPER_RUNS as NOMINAL_SCENARIOS
 #: Table III numbers are "reproduced" within this relative difference
 TABLE_III_RTOL = 0.20
 TABLE_III_LAMBDA = 0.8

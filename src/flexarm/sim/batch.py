@@ -9,111 +9,18 @@ recorded in its row, never an exception.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit, prange
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
-from ..plant.model import initial_state, plant_vector
+from ..plant.model import initial_state, model_of, plant_vector
+from .codegen import loop_module, step_reference
 from .engine import choose_substeps, metric_config, sensor_vectors
-from .kernel import I_STATUS, I_TICK, NINFO, NSIG, closed_loop
-from .online_metrics import (
-    A_FFINAL,
-    A_FORCE,
-    A_FREEMAX,
-    A_LAMFINAL,
-    A_NSAT,
-    A_NSEP,
-    A_POS,
-    A_SETTLE,
-    A_TCONTACT,
-    A_U,
-    A_UMAX,
-    M_FD,
-    M_LAM,
-    M_TF,
-    NMA,
-)
-
-#: events kept per variant between samples (only folded into metrics)
-_EV_BUFFER = 4096
-
-
-@njit(cache=True, nogil=True)
-def _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
-                 MC, n_int, MA, INFO, XEND):
-    """Variant i: the single-run kernel without traces (its own scratch arrays)."""
-    sig = np.zeros((NSIG, 0))
-    internals = np.zeros((n_int, 0))
-    ev_t = np.zeros(_EV_BUFFER)
-    ev_code = np.zeros(_EV_BUFFER, dtype=np.int64)
-    cs = CS0[i].copy()
-    closed_loop(P[i], X0[i], kind, CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev,
-                SP[i], NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, False,
-                INFO[i], XEND[i])
-
-
-@njit(cache=True, parallel=True)
-def closed_loop_batch(P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
-                      MC, n_int, MA, INFO, XEND):
-    """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i].
-
-    Variants are spread over numba's threads (``prange``); each writes only its own
-    rows of MA, INFO and XEND, so the result does not depend on the thread count.
-    """
-    nvar = P.shape[0]
-    for i in prange(nvar):
-        _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
-                     MC, n_int, MA, INFO, XEND)
-
-
-@njit(cache=True, nogil=True)
-def closed_loop_batch_serial(P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP,
-                             NOISE, MC, n_int, MA, INFO, XEND):
-    """:func:`closed_loop_batch` on the calling thread only, without the GIL.
-
-    For callers that parallelise themselves (one batch per Dask worker thread): the
-    very same per-variant code, so the numbers are bit for bit those of the parallel
-    kernel.
-    """
-    for i in range(P.shape[0]):
-        _run_variant(i, P, X0, kind, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
-                     MC, n_int, MA, INFO, XEND)
-
-
-METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
-                "t_contact_s", "n_separations", "force_final_N", "force_error_final_pct",
-                "lambda_hat_final", "lambda_settle_s", "free_tracking_error_max_deg")
-_STATUS = np.array(["completed", "diverged", "failed"])
-
-
-def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
-    """The :class:`flexarm.analysis.metrics.PaperMetrics` numbers from a kernel accumulator."""
-    t_f = mc[M_TF]
-    e_p = math.sqrt(ma[A_POS] * T / t_f)
-    e_f = math.sqrt(ma[A_FORCE] * T / t_f)
-    f_d = mc[M_FD]
-    lam_final = ma[A_LAMFINAL]
-    settled = abs(lam_final - mc[M_LAM]) <= 0.01 if math.isfinite(lam_final) else False
-    return {
-        "e_p_deg": e_p,
-        "e_f_N": e_f,
-        "rmse": e_p + e_f,
-        "rmsv_V": math.sqrt(ma[A_U] * T / t_f),
-        "u_max_V": ma[A_UMAX],
-        "time_saturated_s": ma[A_NSAT] * T,
-        "t_contact_s": ma[A_TCONTACT],
-        "n_separations": int(ma[A_NSEP]),
-        "force_final_N": ma[A_FFINAL],
-        "force_error_final_pct": 100.0 * (ma[A_FFINAL] - f_d) / f_d if f_d else float("nan"),
-        "lambda_hat_final": lam_final,
-        "lambda_settle_s": ma[A_SETTLE] if settled else float("nan"),
-        "free_tracking_error_max_deg": ma[A_FREEMAX],
-    }
-
+from .kernel import I_STATUS, I_TICK, NINFO
+from .online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
+from .status import LABELS
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -146,7 +53,7 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
                    parallel: bool = True, threads: int | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
-    All controllers must be compiled controllers of one kind (their vectors may differ:
+    All controllers must be compiled controllers with one step function (their vectors may differ:
     e.g. each with its own nominal model). Returns per-variant metrics and status.
 
     ``parallel=False`` runs the variants one after another on the calling thread with
@@ -165,6 +72,19 @@ class PreparedBatch:
 
     arrays: tuple
     T: float
+    #: which compiled loop runs it: (link-model name, state size, step module, step name) —
+    #: names, not modules, so a prepared batch pickles (Dask)
+    kernel_key: tuple = ()
+
+    def kernel(self):
+        """The loop instance (:mod:`flexarm.sim.loop`) of the batch's model and controller."""
+        import importlib
+
+        from ..plant.model import model_named
+
+        model, nx, module, name = self.kernel_key
+        step = getattr(importlib.import_module(module), name)
+        return loop_module(model_named(model), nx, step)
 
     def __len__(self) -> int:
         return self.arrays[0].shape[0]
@@ -175,7 +95,8 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
     """Run a :class:`PreparedBatch` in the compiled kernel; the arrays are not modified."""
     import numba
 
-    (P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
+    (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
+    kernel = batch.kernel()
     nvar = P.shape[0]
     MA = np.zeros((nvar, NMA))
     INFO = np.zeros((nvar, NINFO), dtype=np.int64)
@@ -188,17 +109,17 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         try:
-            closed_loop_batch(P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
-                              n_int, MA, INFO, XEND)
+            kernel.closed_loop_batch(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
+                                     n_int, MA, INFO, XEND)
         finally:
             if threads is not None:
                 numba.set_num_threads(before)
     else:
-        closed_loop_batch_serial(P, X0, kind, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
-                                 n_int, MA, INFO, XEND)
+        kernel.closed_loop_batch_serial(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE,
+                                        MC, n_int, MA, INFO, XEND)
     rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
     metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
-    status = _STATUS[INFO[:, I_STATUS]]
+    status = np.array(LABELS)[INFO[:, I_STATUS]]
     failure = np.where(INFO[:, I_STATUS] != 0, INFO[:, I_TICK] * T, np.nan)
     return BatchResult(metrics=metrics, status=status, failure_time=failure, final_state=XEND)
 
@@ -215,9 +136,10 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
         controllers = [controllers] * nvar
     if len(controllers) != nvar:
         raise ParameterError(f"simulate_batch: {len(controllers)} controllers for {nvar} plants")
-    kinds = {c.kind for c in controllers}
-    if len(kinds) != 1:
-        raise ParameterError(f"simulate_batch: controllers must share one kind, got {kinds}")
+    steps = {type(c).step_function for c in controllers}
+    if len(steps) != 1:
+        raise ParameterError("simulate_batch: controllers must share one compiled step "
+                             f"function, got {sorted(type(c).__name__ for c in controllers)}")
     initials = list(initials) if initials is not None else [InitialState()] * nvar
     sensors = list(sensors) if sensors is not None else [SensorParams()] * nvar
     n = settings.n_ticks
@@ -247,7 +169,9 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
         NOISE[i, : len(b)] = b
     MC = np.stack([metric_config(pl, P[i], c, names, settings, metric_windows)
                    for i, (pl, c) in enumerate(zip(plants, controllers, strict=False))])
-    arrays = (P, X0, int(next(iter(kinds))), CP, CS0, float(T), int(n), NSUB,
+    step = next(iter(steps))
+    kernel_key = (model_of(P[0]).NAME, int(X0.shape[1]), *step_reference(step))
+    arrays = (P, X0, CP, CS0, float(T), int(n), NSUB,
               float(settings.divergence_angle), int(settings.max_events_per_tick), SP, NOISE,
               MC, max(1, len(names)))
-    return PreparedBatch(arrays=arrays, T=float(T))
+    return PreparedBatch(arrays=arrays, T=float(T), kernel_key=kernel_key)

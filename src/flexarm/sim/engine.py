@@ -19,26 +19,13 @@ import numpy as np
 from ..control.base import CompiledController
 from ..errors import ParameterError
 from ..params import InitialState, PlantParams, SensorParams, SimSettings
-from ..plant.layout import (
-    EV_BREAKAWAY,
-    EVENT_NAMES,
-    MODE_CONTACT,
-    MODE_SLIP,
-    NEV,
-    NY,
-    P_USAT,
-)
-from ..plant.model import (
-    fastest_rate,
-    initial_mode,
-    initial_state,
-    update_mode_for_input,
-    with_derived,
-)
+from ..plant.layout import read_common_slots
+from ..plant.layout import EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, NY, P_USAT, Y_THM
+from ..plant.model import compiled as compiled_plant
+from ..plant.model import fastest_rate, initial_state, model_of, with_derived
 from ..plant.model import plant_vector as plant_vector_of
-from .integrate import W_ROWS, advance, record_event
+from .codegen import loop_module
 from .kernel import (
-    EVENT_TOL,
     I_CONTACT,
     I_EV_LOST,
     I_LAST,
@@ -46,6 +33,7 @@ from .kernel import (
     I_SLIP,
     I_STATUS,
     I_TICK,
+    LS_THM_PREV,
     NINFO,
     NLS,
     NSIG,
@@ -57,11 +45,11 @@ from .kernel import (
     SP_GL_OFFSET,
     STATUS_COMPLETED,
     STATUS_DIVERGED,
+    STATUS_FAILED,
     TICK_DIVERGED,
     TICK_LAST,
-    closed_loop,
+    sense,
     tick_apply,
-    tick_observe,
 )
 from .online_metrics import (
     M_FD,
@@ -78,9 +66,9 @@ from .online_metrics import (
     metrics_reset,
 )
 from .result import Event, SimulationResult
+from .status import Status
 
 METHODS = ("compiled", "python", "checking")
-_STATUS = {0: "completed", 1: "diverged", 2: "failed"}
 #: capacity of the event log (events beyond it are counted, not stored)
 MAX_EVENTS = 100_000
 
@@ -151,16 +139,23 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     if not compiled and not callable(getattr(controller, "step", None)):
         raise ParameterError(f"controller {type(controller).__name__} has no step(k, t, y) method")
 
-    p = plant_vector_of(plant) if plant_vector is None else with_derived(plant_vector)
+    if plant_vector is None:
+        p = plant_vector_of(plant)
+    else:
+        p = with_derived(plant_vector)
+        if model_of(p).NAME == plant.link_model:  # record the plant that runs, not `plant`
+            plant = read_common_slots(p, plant)
     x0 = initial_state(p, initial)
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
     T = settings.sample_time
-    names = tuple(getattr(controller, "internal_names", ()))
+    names = tuple(controller.internal_names) if compiled else tuple(
+        getattr(controller, "internal_names", ()))
     sig = np.zeros((NSIG, n + 1))  # signal-major: each signal a contiguous row
     internals = np.zeros((max(1, len(names)), n + 1))
     ev_t = np.zeros(MAX_EVENTS)
     ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
+    ev_x = np.zeros(MAX_EVENTS * x0.shape[0])
     info = np.zeros(NINFO, dtype=np.int64)
     x_end = np.zeros(x0.shape[0])
     sp, gl_noise = sensor_vectors(sensors, n)
@@ -170,9 +165,10 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     if method == "compiled":
         cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
-        closed_loop(p, x0, controller.kind, cp, cs, T, n, nsub, settings.divergence_angle,
-                    settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals, ev_t,
-                    ev_code, True, info, x_end)
+        kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
+        kernel.closed_loop(p, x0, cp, cs, T, n, nsub, settings.divergence_angle,
+                           settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals,
+                           ev_t, ev_code, ev_x, True, info, x_end)
     else:
         stepper = controller.stepper(plant, settings) if compiled else controller
         if hasattr(stepper, "reset"):
@@ -180,14 +176,14 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         if method == "checking":
             from .checking import CheckingIntegrator
 
-            advance_fn = CheckingIntegrator(rtol=checking_rtol).advance
+            advance_fn = CheckingIntegrator(p, rtol=checking_rtol).advance
         else:
-            advance_fn = advance
+            advance_fn = compiled_plant(p).advance
         _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc,
-                     ma, sig, internals, ev_t, ev_code, info, x_end)
+                     ma, sig, internals, ev_t, ev_code, ev_x, info, x_end)
 
-    return _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings,
-                        controller, method, nsub, raise_on_failure, sensors, ma)
+    return _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
+                        settings, controller, method, nsub, raise_on_failure, sensors, ma, p)
 
 
 def sensor_vectors(sensors: SensorParams, n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
@@ -222,22 +218,24 @@ def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
 
 
 def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc, ma,
-                 sig, internals, ev_t, ev_code, info, x_end):
-    """The kernel's loop in Python: the same per-sample pieces, any controller, any integrator."""
+                 sig, internals, ev_t, ev_code, ev_x, info, x_end):
+    """The kernel's loop in Python: the same per-sample pieces, any controller, any integrator
+    (the compiled one of p's link model, or the checking path's)."""
+    plant = compiled_plant(p)
     x = x0.copy()
     mode = np.zeros(2, dtype=np.int64)
-    initial_mode(x, p, mode)
+    plant.initial_mode(x, p, mode)
     y = np.zeros(NY)
     ym = np.zeros(NY)
-    w = np.zeros((W_ROWS, x.shape[0]))
-    g = np.zeros((3, NEV))
     n_ev = np.zeros(2, dtype=np.int64)
     ls = np.zeros(NLS)
     status, last = STATUS_COMPLETED, n
     row = np.zeros(internals.shape[0])
     metrics_reset(ma)
     for k in range(n + 1):
-        tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
+        plant.outputs(x, mode, p, y)
+        sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
+        ls[LS_THM_PREV] = ym[Y_THM]
         u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
             row[: len(names)] = np.asarray(stepper.internals)[: len(names)]
@@ -250,31 +248,22 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
         if code == TICK_LAST:
             break
         n0 = n_ev[0]
-        if update_mode_for_input(x, mode, ua, p):
-            record_event(k * T, EV_BREAKAWAY, ev_t, ev_code, n_ev)
-        rc = advance_fn(x, mode, ua, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
+        if plant.update_mode_for_input(x, mode, ua, p):
+            plant.record_event_array(k * T, EV_BREAKAWAY, x, ev_t, ev_code, ev_x, n_ev)
+        rc = advance_fn(x, mode, ua, p, k * T, T, nsub, ev_t, ev_code, ev_x, n_ev,
                         settings.max_events_per_tick)
         metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
         if rc:
-            status, last = 2, k
+            status, last = STATUS_FAILED, k
             break
     info[:] = (status, last, n_ev[0], n_ev[1], mode[MODE_CONTACT], mode[MODE_SLIP],
                last + 1 if status != STATUS_COMPLETED else n)
     x_end[:] = x
 
 
-def _state_names(n: int) -> tuple[str, ...]:
-    """Names of the state slots: the lumped layout (6), or the beam's θm, θ̇m, η, η̇, s."""
-    if n == 6:
-        return ("θm", "θ̇m", "θt", "θ̇t", "θc", "s")
-    r = (n - 3) // 2
-    return ("θm", "θ̇m", *(f"η{i + 1}" for i in range(r)), *(f"η̇{i + 1}" for i in range(r)),
-            "s")
-
-
-def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, settings, controller,
-                 method, nsub, raise_on_failure, sensors, ma):
-    status = _STATUS[int(info[I_STATUS])]
+def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant, settings,
+                 controller, method, nsub, raise_on_failure, sensors, ma, p):
+    status = Status.from_code(info[I_STATUS]).value
     last = int(info[I_LAST])
     rows = slice(0, last + 1)
     # the logs are signal-major: every signal is a contiguous row of the kernel's array
@@ -283,8 +272,10 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
     signals = {name: sig_t[j] for j, (name, _, _) in enumerate(SIGNALS)}
     internal = {name: int_t[j] for j, name in enumerate(names)}
     n_ev = int(info[I_NEV])
-    events = tuple(Event(float(ev_t[i]), EVENT_NAMES[int(ev_code[i])]) for i in range(n_ev))
-    if status == "completed":
+    nx = x_end.size
+    events = tuple(Event(float(ev_t[i]), EVENT_NAMES[int(ev_code[i])],
+                         ev_x[i * nx:(i + 1) * nx].copy()) for i in range(n_ev))
+    if status == Status.COMPLETED:
         message = (f"completed {settings.duration:g} s ({settings.n_ticks} samples, "
                    f"{nsub} RK4 sub-steps each), {n_ev} events")
     else:
@@ -292,8 +283,8 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
         mode = ("contact" if info[I_CONTACT] else "free") + ", " + {
             0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[I_SLIP])]
         values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
-            _state_names(x_end.size), x_end, strict=False))
-        if status == "diverged":
+            model_of(p).state_names(p), x_end, strict=False))
+        if status == Status.DIVERGED:
             message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
                        f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "
                        "stops at the last good sample "
@@ -306,7 +297,22 @@ def _make_result(sig, internals, names, ev_t, ev_code, info, x_end, plant, setti
                               message=message, plant=plant, settings=settings,
                               controller=controller, method=method, substeps=nsub,
                               final_state=x_end.copy(), events_lost=int(info[I_EV_LOST]),
-                              sensors=sensors, kernel_metrics=ma.copy())
+                              sensors=sensors, kernel_metrics=ma.copy(),
+                              internal_units=_internal_units(controller, names))
     if raise_on_failure:
         result.raise_for_status()
     return result
+
+
+def _internal_units(controller, names) -> dict[str, tuple[str, str]]:
+    """Units and long names of the controller's internals, as it declares them."""
+    declared = {i.name: (i.unit, i.long_name or i.name)
+                for i in getattr(type(controller), "internals", ()) if hasattr(i, "unit")}
+    return {n: declared.get(n, ("1", n)) for n in names}
+
+
+def event_arrays(events) -> tuple[np.ndarray, np.ndarray]:
+    """(times, codes) of a result's events, as the kernel logs them."""
+    codes = {name: i for i, name in enumerate(EVENT_NAMES)}
+    return (np.array([e.time for e in events], dtype=float),
+            np.array([codes[e.kind] for e in events], dtype=np.int64))

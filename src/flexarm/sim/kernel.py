@@ -1,9 +1,7 @@
-"""The compiled closed-loop kernel.
+"""The per-sample pieces of the closed loop that do not depend on the plant or controller.
 
-Sample-and-hold convention (written once, here, and tested): at tick
-t_k = k·T (k an integer, never accumulated) the controller sees the plant at
-t_k (after everything that happened on [t_{k−1}, t_k]), produces u_k, and
-u_k is held on [t_k, t_{k+1}). Column k of the log holds x(t_k) with u_k.
+Sensing, saturation, the divergence test, logging and the status codes; the loop itself
+is :mod:`flexarm.sim.loop` (one instance per link model and controller).
 
 The logs are signal-major — ``sig[i, k]`` is signal i (:data:`SIGNALS`) at sample k,
 ``internals[j, k]`` internal j — so that each signal of a result is a contiguous row
@@ -15,21 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
-from ..control.compiled import controller_step
 from ..plant.layout import (
-    EV_BREAKAWAY,
-    MODE_CONTACT,
-    MODE_SLIP,
-    NEV,
-    NY,
-    P_KIND,
     P_USAT,
-    PLANT_LUMPED,
-    X_DTHM,
-    X_DTHT,
-    X_THC,
-    X_THM,
-    X_THT,
     Y_CONTACT,
     Y_DTHC,
     Y_DTHM,
@@ -41,9 +26,8 @@ from ..plant.layout import (
     Y_THM,
     Y_THT,
 )
-from ..plant.model import initial_mode, outputs, update_mode_for_input
-from .integrate import G_LINK, W_ROWS, advance, record_event
-from .online_metrics import metrics_events, metrics_reset, metrics_sample
+from .online_metrics import metrics_tick
+from .status import COMPLETED_CODE, DIVERGED_CODE, FAILED_CODE
 
 #: Logged signals: (name, unit, long name). Row i of the signal log.
 SIGNALS = (
@@ -65,23 +49,12 @@ NSIG = len(SIGNALS)
 (S_T, S_THM, S_DTHM, S_THT, S_DTHT, S_THC, S_DTHC, S_FE, S_GL, S_U, S_UA, S_CONTACT,
  S_SLIP) = range(NSIG)
 
-STATUS_COMPLETED = 0
-STATUS_DIVERGED = 1
-STATUS_FAILED = 2
+#: the kernel's status codes (:class:`flexarm.sim.status.Status`)
+STATUS_COMPLETED, STATUS_DIVERGED, STATUS_FAILED = COMPLETED_CODE, DIVERGED_CODE, FAILED_CODE
 
 # info vector returned by the kernel
 I_STATUS, I_LAST, I_NEV, I_EV_LOST, I_CONTACT, I_SLIP, I_TICK = range(7)
 NINFO = 7
-
-#: how far past zero an event may be seen unbracketed before it is applied late:
-#: gap [rad], force [N], motor rate [rad/s], torque [N·m]
-EVENT_TOL = np.array([1e-10, 1e-9, 1e-10, 1e-9])
-
-
-@njit(cache=True, inline="always")
-def measure(x, mode, p, y):
-    """True plant signals at a sample instant, into the measurement vector y."""
-    outputs(x, mode, p, y)
 
 
 @njit(cache=True, inline="always")
@@ -107,7 +80,7 @@ def is_diverged(x, y, u, div_angle, T):
     """Non-finite state or input, or angles/rates (in y) beyond the declared bounds."""
     if not np.isfinite(u):
         return True
-    for i in range(x.shape[0]):
+    for i in range(len(x)):
         if not np.isfinite(x[i]):
             return True
     for i in (Y_THM, Y_THT, Y_THC):
@@ -148,33 +121,6 @@ TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
-def tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T):
-    """Sample k, first half: true signals y and what the controller measures, ym."""
-    measure(x, mode, p, y)
-    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
-    ls[LS_THM_PREV] = ym[Y_THM]
-
-
-@njit(cache=True, inline="always")
-def tick_observe_lumped(k, x, mode, link, y, ym, sp, gl_noise, ls, T):
-    """:func:`tick_observe` of the lumped plant after an :func:`advance`, which left the
-    link outputs (θ̇c, F_e, Γ_l) of this very state and mode in ``link`` (the numbers
-    :func:`measure` would compute)."""
-    y[Y_THM] = x[X_THM]
-    y[Y_DTHM] = x[X_DTHM]
-    y[Y_THT] = x[X_THT]
-    y[Y_DTHT] = x[X_DTHT]
-    y[Y_THC] = x[X_THC]
-    y[Y_DTHC] = link[0]
-    y[Y_FE] = link[1]
-    y[Y_GL] = link[2]
-    y[Y_CONTACT] = mode[MODE_CONTACT]
-    y[Y_SLIP] = mode[MODE_SLIP]
-    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
-    ls[LS_THM_PREV] = ym[Y_THM]
-
-
-@njit(cache=True, inline="always")
 def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
     """Sample k, second half: delay, saturation, divergence check, log, metrics.
 
@@ -192,79 +138,5 @@ def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, m
         return TICK_DIVERGED, u, ua
     if sig.shape[1] > 0:
         log_row(sig, k, t, y, u, ua)
-    metrics_sample(ma, mc, k, t, T, y, u, ua, row, k == n_ticks)
+    metrics_tick(ma, mc, k, t, T, y, u, ua, row)
     return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
-
-
-@njit(cache=True)
-def closed_loop(p, x0, kind, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise,
-                mc, ma, sig, internals, ev_t, ev_code, keep_events, info, x_end):
-    """Run a compiled controller against the plant for n_ticks samples.
-
-    Logs columns 0..n_ticks of ``sig`` (shape (NSIG, n_ticks + 1), rows :data:`SIGNALS`)
-    and ``internals`` (shape (n_internals, n_ticks + 1)) when ``sig`` has columns (an
-    empty ``sig`` logs nothing: batch mode); accumulates the
-    metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim.online_metrics`).
-    Events go to ev_t/ev_code (kept when ``keep_events``, else only folded into the
-    metrics). ``info`` receives status, last valid row, event counts and the mode
-    at the end (or at failure); ``x_end`` the final (or offending) state.
-    ``sp``/``gl_noise``: sensor realism (:data:`NSP`) and the coupling-torque noise
-    sequence (one value per sample, or empty).
-    """
-    x = x0.copy()
-    mode = np.zeros(2, dtype=np.int64)
-    initial_mode(x, p, mode)
-    y = np.zeros(NY)
-    ym = np.zeros(NY)
-    w = np.zeros((W_ROWS, x.shape[0]))
-    g = np.zeros((3, NEV))
-    n_ev = np.zeros(2, dtype=np.int64)
-    ls = np.zeros(NLS)
-    n_int = internals.shape[0]
-    row = np.zeros(n_int)  # the controller's internals of the current sample
-    logging = sig.shape[1] > 0
-    status = STATUS_COMPLETED
-    last = n_ticks
-    metrics_reset(ma)
-    lumped = p[P_KIND] == PLANT_LUMPED
-    for k in range(n_ticks + 1):
-        if lumped and k > 0:  # advance left the link outputs of x in g[G_LINK]
-            tick_observe_lumped(k, x, mode, g[G_LINK], y, ym, sp, gl_noise, ls, T)
-        else:
-            tick_observe(k, x, mode, p, y, ym, sp, gl_noise, ls, T)
-        if logging:
-            for j in range(n_int):
-                row[j] = 0.0
-        u_new = controller_step(kind, k, k * T, ym, cp, cs, row)
-        if logging:
-            for j in range(n_int):
-                internals[j, k] = row[j]
-        code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row,
-                                 mc, ma)
-        if code == TICK_DIVERGED:
-            status = STATUS_DIVERGED
-            last = k - 1
-            break
-        if code == TICK_LAST:
-            break
-        n0 = n_ev[0]
-        if update_mode_for_input(x, mode, ua, p):
-            record_event(k * T, EV_BREAKAWAY, ev_t, ev_code, n_ev)
-        rc = advance(x, mode, ua, p, k * T, T, nsub, EVENT_TOL, w, g, ev_t, ev_code, n_ev,
-                     max_ev)
-        metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
-        if not keep_events:
-            n_ev[0] = 0
-        if rc:
-            status = STATUS_FAILED
-            last = k
-            break
-    info[I_STATUS] = status
-    info[I_LAST] = last
-    info[I_NEV] = n_ev[0]
-    info[I_EV_LOST] = n_ev[1]
-    info[I_CONTACT] = mode[MODE_CONTACT]
-    info[I_SLIP] = mode[MODE_SLIP]
-    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
-    for i in range(x.shape[0]):
-        x_end[i] = x[i]

@@ -1,8 +1,10 @@
 """Metrics accumulated inside the kernel, sample by sample (for batches without traces).
 
-Exactly the definitions of :mod:`flexarm.analysis.metrics` (eqs. 54–55 with inclusive
-windows, true tip angle and force, applied voltage); the single-run path computes
-both, and tests hold them equal.
+The one implementation of the definitions in :mod:`flexarm.analysis.metrics` (eqs. 54–55
+with inclusive windows, true tip angle and force, applied voltage): the kernel accumulates
+them sample by sample (batches keep nothing else), and
+:func:`flexarm.analysis.metrics.paper_metrics` runs the same accumulator over a logged run
+with whatever windows it is asked for.
 
 Config vector ``mc``: see M_* below; accumulator vector ``ma``: A_*.
 """
@@ -22,8 +24,8 @@ M_TRAJ = 7
 NMC = M_TRAJ + NTRAJ
 
 (A_POS, A_FORCE, A_U, A_UMAX, A_NSAT, A_TCONTACT, A_NSEP, A_FFINAL, A_LAMFINAL, A_SETTLE,
- A_FREEMAX, A_NSAMPLES) = range(12)
-NMA = 12
+ A_FREEMAX, A_NSAMPLES, A_NFREE) = range(13)
+NMA = 13
 
 _G = 180.0 / math.pi
 LAMBDA_SETTLE_TOL = 0.01
@@ -49,15 +51,15 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
 
 
 @njit(cache=True, inline="always")
-def metrics_sample(ma, mc, k, t, T, y, u, ua, internals_row, is_last_tick):
-    """Accumulate sample k (plant y at t_k, command u_k, applied ua)."""
+def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
+    """Accumulate sample k: desired and true tip angle θd, θt [rad], true force F_e [N],
+    command u and applied ua [V], λ̂ (NaN when the controller has none)."""
     tol = 1e-6 * T
-    thd, dthd, ddthd = trajectory(mc[M_TRAJ:M_TRAJ + NTRAJ], t)
-    track = (thd - y[Y_THT]) * _G
+    track = (thd - tht) * _G
     if t <= mc[M_TC] + tol:
         ma[A_POS] += track * track
     if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
-        df = mc[M_FD] - y[Y_FE]
+        df = mc[M_FD] - fe
         ma[A_FORCE] += df * df
     if t <= mc[M_TF] + tol:
         ma[A_U] += ua * ua
@@ -66,11 +68,67 @@ def metrics_sample(ma, mc, k, t, T, y, u, ua, internals_row, is_last_tick):
         ma[A_NSAT] += 1.0
     if np.isnan(ma[A_TCONTACT]) or t < ma[A_TCONTACT]:
         ma[A_FREEMAX] = max(ma[A_FREEMAX], abs(track))
-    ma[A_FFINAL] = y[Y_FE]
-    li = int(mc[M_LAM_INDEX])
-    if li >= 0:
-        lam = internals_row[li]
+        ma[A_NFREE] += 1.0
+    ma[A_FFINAL] = fe
+    if not np.isnan(lam):
         ma[A_LAMFINAL] = lam
         if abs(lam - mc[M_LAM]) > LAMBDA_SETTLE_TOL:
             ma[A_SETTLE] = (k + 1) * T  # settled, at the earliest, from the next sample on
     ma[A_NSAMPLES] += 1.0
+
+
+@njit(cache=True, inline="always")
+def metrics_tick(ma, mc, k, t, T, y, u, ua, internals_row):
+    """:func:`metrics_sample` in the kernel: θd from the configured trajectory, λ̂ from the
+    controller's internals row."""
+    thd, dthd, ddthd = trajectory(mc[M_TRAJ:M_TRAJ + NTRAJ], t)
+    li = int(mc[M_LAM_INDEX])
+    lam = internals_row[li] if li >= 0 else np.nan
+    metrics_sample(ma, mc, k, t, T, thd, y[Y_THT], y[Y_FE], u, ua, lam)
+
+
+@njit(cache=True)
+def metrics_from_trace(ma, mc, T, t, thd, tht, fe, u, ua, lam, ev_t, ev_code):
+    """The same accumulator from a logged run: sample by sample, with the events folded in
+    as the kernel folds them (those up to t_k before sample k)."""
+    metrics_reset(ma)
+    j = 0
+    n_ev = ev_t.shape[0]
+    for k in range(t.shape[0]):
+        j0 = j
+        while j < n_ev and ev_t[j] <= t[k] + 1e-6 * T:
+            j += 1
+        metrics_events(ma, ev_t, ev_code, j0, j)
+        metrics_sample(ma, mc, k, t[k], T, thd[k], tht[k], fe[k], u[k], ua[k], lam[k])
+
+
+METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
+                "t_contact_s", "n_separations", "force_final_N", "force_error_final_pct",
+                "lambda_hat_final", "lambda_settle_s", "free_tracking_error_max_deg")
+
+
+def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
+    """The :class:`flexarm.analysis.metrics.PaperMetrics` numbers from an accumulator
+    (eqs. 54–55: every sum normalised by t_f)."""
+    t_f = mc[M_TF]
+    e_p = math.sqrt(ma[A_POS] * T / t_f)
+    e_f = math.sqrt(ma[A_FORCE] * T / t_f)
+    f_d = mc[M_FD]
+    lam_final = ma[A_LAMFINAL]
+    settled = abs(lam_final - mc[M_LAM]) <= LAMBDA_SETTLE_TOL if math.isfinite(lam_final) \
+        else False
+    return {
+        "e_p_deg": e_p,
+        "e_f_N": e_f,
+        "rmse": e_p + e_f,
+        "rmsv_V": math.sqrt(ma[A_U] * T / t_f),
+        "u_max_V": ma[A_UMAX],
+        "time_saturated_s": ma[A_NSAT] * T,
+        "t_contact_s": ma[A_TCONTACT],
+        "n_separations": int(ma[A_NSEP]),
+        "force_final_N": ma[A_FFINAL],
+        "force_error_final_pct": 100.0 * (ma[A_FFINAL] - f_d) / f_d if f_d else float("nan"),
+        "lambda_hat_final": lam_final,
+        "lambda_settle_s": ma[A_SETTLE] if settled else float("nan"),
+        "free_tracking_error_max_deg": ma[A_FREEMAX] if ma[A_NFREE] > 0 else float("nan"),
+    }

@@ -10,12 +10,17 @@ import numpy as np
 from ..errors import SimulationError
 from ..plant.layout import EVENT_NAMES
 from .kernel import SIGNALS
+from .status import Status
 
 
 @dataclass(frozen=True)
 class Event:
+    """A located mode switch: its time [s], kind (``EVENT_NAMES``) and the plant state where
+    the event function crossed zero (before the reset)."""
+
     time: float
     kind: str
+    state: Any = None
 
 
 @dataclass(frozen=True)
@@ -42,6 +47,8 @@ class SimulationResult:
     sensors: Any = None
     #: metrics accumulated inside the kernel (:mod:`flexarm.sim.online_metrics`, A_* slots)
     kernel_metrics: Any = None
+    #: units and long names of the controller internals, as the controller declares them
+    internal_units: dict[str, tuple[str, str]] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=lambda: {n: u for n, u, _ in SIGNALS})
     long_names: dict[str, str] = field(default_factory=lambda: {n: d for n, _, d in SIGNALS})
 
@@ -52,7 +59,7 @@ class SimulationResult:
 
     @property
     def success(self) -> bool:
-        return self.status == "completed"
+        return self.status == Status.COMPLETED
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in self.signals:
@@ -116,7 +123,7 @@ class SimulationResult:
             if name != "time":
                 add(name, values, self.units.get(name, "1"), self.long_names.get(name, name))
         for name, values in self.internals.items():
-            units, long_name = INTERNAL_UNITS.get(name, ("1", name))
+            units, long_name = self.internal_units.get(name, ("1", name))
             add(name, values, units, f"controller internal: {long_name}")
         codes = {kind: i for i, kind in enumerate(EVENT_NAMES)}
         data_vars["event_time"] = ("event", np.array([e.time for e in self.events], dtype=float),
@@ -135,30 +142,4 @@ MODE_FLAGS = {
     "contact": ((0, 1), "free contact"),
     "slip": ((-1, 0, 1), "slipping_backwards stuck slipping_forwards"),
     "fict_contact": ((0, 1), "free contact"),
-}
-
-#: units and long names of the controller internals (flexarm.control.apidsmc.INTERNALS)
-INTERNAL_UNITS = {
-    "theta_d": ("rad", "desired angle θd, eq. (56)"),
-    "theta_ref": ("rad", "reference angle θr = θd − ε (Block II)"),
-    "theta_ref_rate": ("rad/s", "reference rate θ̇r"),
-    "controlled_angle": ("rad", "controlled angle y (fictitious θt or θc)"),
-    "error": ("rad", "tracking error e = θr − y"),
-    "error_integral": ("rad s", "integral of the error E"),
-    "sigma": ("rad/s", "sliding surface σ"),
-    "K_P": ("1/s2", "adaptive gain K_P, eq. (39)"),
-    "K_I": ("1/s3", "adaptive gain K_I, eq. (39)"),
-    "K_D": ("1/s", "adaptive gain K_D, eq. (39)"),
-    "d_hat": ("rad/s2", "observer state d̂, eq. (45)"),
-    "e_hat": ("rad/s2", "disturbance estimate ê, eq. (38)"),
-    "u_pid": ("V", "PID part u_PID, eq. (35)"),
-    "u_s": ("V", "sliding-mode part u_s, eq. (36)"),
-    "u_n": ("V", "observer part u_n, eq. (43)"),
-    "lambda_hat": ("1", "estimated contact ratio λ̂, eq. (24)"),
-    "force_estimate": ("N", "force F̂e fed to Block II"),
-    "target_stiffness": ("N/rad", "target stiffness k_p, eq. (23)"),
-    "fict_tip_angle": ("rad", "fictitious arm tip angle θt^f"),
-    "fict_contact_angle": ("rad", "fictitious arm contact-point angle θc^f"),
-    "fict_contact": ("1", "fictitious arm in contact (1) or free (0)"),
-    "fict_coupling_torque": ("N m", "fictitious arm coupling torque Γ_l^f"),
 }

@@ -41,6 +41,7 @@ import numpy as np
 
 from .._atomic import atomic_write
 from ..errors import ParameterError
+from ..sim.status import Status
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE", "TRACE_SIGNALS", "StudyPlan", "StudyResult", "Variant",
@@ -55,7 +56,7 @@ SUMMARY = "summary.json"
 TRACE_SIGNALS = ("motor_angle", "tip_angle", "contact_angle", "contact_force",
                  "coupling_torque", "command_voltage", "applied_voltage", "contact")
 TRACE_INTERNALS = ("theta_d", "sigma", "lambda_hat", "K_P", "K_I", "K_D")
-STATUSES = ("completed", "diverged", "failed", "invalid")
+STATUSES = tuple(s.value for s in Status)
 
 
 @dataclass(frozen=True)
@@ -344,9 +345,9 @@ def _manifest(plan: StudyPlan, key: str) -> dict:
 
 def _code_hash() -> str:
     """Hash of flexarm's sources (the one naming the numba cache): the code that ran."""
-    from .._jit import _source_hash
+    from .._jit import source_hash
 
-    return _source_hash()
+    return source_hash()
 
 
 def _open_directory(plan: StudyPlan, directory: Path, key: str) -> None:

@@ -1,0 +1,53 @@
+"""Controllers by name: the built-in ones and those of other packages (entry points).
+
+A package registers a controller class (a :class:`~flexarm.control.base.CompiledController`,
+or any class whose instances have ``step(k, t, y)``) under the entry-point group
+``flexarm.controllers``::
+
+    [project.entry-points."flexarm.controllers"]
+    my-pd = "my_package.control:MyPD"
+
+after which ``controller_class("my-pd")`` returns it.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from importlib.metadata import entry_points
+
+from ..errors import ParameterError
+
+GROUP = "flexarm.controllers"
+
+#: the controllers flexarm ships: name → "module:class"
+BUILTIN = {
+    "apidsmc": "flexarm.control.apidsmc:APIDSMC",
+    "pd": "flexarm.control.pd:PDController",
+    "hold": "flexarm.control.pd:HoldVoltage",
+    "tick": "flexarm.control.pd:TickRamp",
+}
+
+
+def _load(target: str):
+    module, _, name = target.partition(":")
+    return getattr(import_module(module), name)
+
+
+def available() -> dict[str, str]:
+    """Every controller name → where it comes from ("module:class")."""
+    found = dict(BUILTIN)
+    for ep in entry_points(group=GROUP):
+        found.setdefault(ep.name, ep.value)
+    return found
+
+
+def controller_class(name: str):
+    """The controller class registered as ``name``."""
+    if name in BUILTIN:
+        return _load(BUILTIN[name])
+    for ep in entry_points(group=GROUP):
+        if ep.name == name:
+            return ep.load()
+    raise ParameterError(f"controller kind = {name!r}: valid controllers are "
+                         f"{sorted(available())} (others register through the entry-point "
+                         f"group {GROUP!r})")

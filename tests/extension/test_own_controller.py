@@ -1,0 +1,50 @@
+"""A controller defined outside the package runs through simulate, the Python loop, a batch
+and the registry by name (entry point), with no flexarm file edited."""
+
+import importlib.metadata as md
+
+import numpy as np
+import pytest
+
+from flexarm.control import registry
+from flexarm.params import SimSettings, plant_preset
+from flexarm.sim.batch import simulate_batch
+from flexarm.sim.engine import simulate
+
+from .my_controller import SetpointPD
+
+SETTINGS = SimSettings(duration=1.5)
+
+
+def test_own_controller_runs_compiled_and_agrees_with_the_python_loop():
+    plant = plant_preset("paper", contact_ratio=0.8)
+    ctrl = SetpointPD(0.05, 200.0, 20.0)
+    fast = simulate(plant, ctrl, SETTINGS).raise_for_status()
+    slow = simulate(plant, ctrl, SETTINGS, method="python").raise_for_status()
+    assert abs(fast["motor_angle"][-1] - 0.05) < 2e-3  # the PD reached its set-point
+    np.testing.assert_array_equal(fast["motor_angle"], slow["motor_angle"])
+    e = fast["setpoint_error"]
+    np.testing.assert_allclose(e, 0.05 - fast["motor_angle"], rtol=0, atol=0)
+    assert fast.internal_units["setpoint_error"][0] == "rad"
+
+
+def test_own_controller_in_a_batch_matches_single_runs():
+    plants = [plant_preset("paper", contact_ratio=lam) for lam in (0.6, 0.8)]
+    ctrls = [SetpointPD(sp, 200.0, 20.0) for sp in (0.03, 0.06)]
+    batch = simulate_batch(plants, ctrls, SETTINGS)
+    for i in range(2):
+        single = simulate(plants[i], ctrls[i], SETTINGS)
+        np.testing.assert_array_equal(batch.final_state[i], single.final_state)
+
+
+def test_registered_by_entry_point(monkeypatch):
+    ep = md.EntryPoint("setpoint-pd", f"{SetpointPD.__module__}:SetpointPD",
+                       registry.GROUP)
+    real = md.entry_points
+    monkeypatch.setattr(registry, "entry_points",
+                        lambda group=None: [ep] if group == registry.GROUP else real(group=group))
+    cls = registry.controller_class("setpoint-pd")
+    assert cls.__name__ == "SetpointPD"
+    assert "setpoint-pd" in registry.available()
+    with pytest.raises(Exception, match="valid controllers"):
+        registry.controller_class("no-such-controller")
