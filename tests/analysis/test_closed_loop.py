@@ -83,7 +83,8 @@ def test_linear_loop_predicts_the_nonlinear_slow_ringing(paper08):
     assert np.all(np.asarray(r["contact"])[w] == 1)
 
     def ring(tt, amp, rate, om, ph, b, rr):
-        return amp * np.exp(rate * (tt - 8)) * np.cos(om * (tt - 8) + ph) + b * np.exp(rr * (tt - 8))
+        x = tt - 8.0
+        return amp * np.exp(rate * x) * np.cos(om * x + ph) + b * np.exp(rr * x)
 
     p, _ = curve_fit(ring, t[w], F[w] - c.desired_force, p0=[5, -0.5, 0.5, 0, 1, -1], maxfev=20000)
     g = {"K_P": c.KP0, "K_I": c.KI0, "K_D": c.KD0, "lambda_hat": 0.8}

@@ -1,4 +1,4 @@
-"""Linear models of the lumped link: finite differences of the plant, closed forms, nonlinear runs."""
+"""Linear models of the lumped link: finite differences of rhs, closed forms, nonlinear runs."""
 
 from __future__ import annotations
 

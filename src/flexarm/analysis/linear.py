@@ -49,10 +49,10 @@ def _coefficients(plant):
                              "lumped link is modelled here (the beam is not yet)")
     mo, li, en = plant.motor, plant.link, plant.environment
     lam = en.contact_ratio
-    return dict(J=mo.inertia * mo.gear_ratio**2, v=mo.viscous_friction * mo.gear_ratio**2,
-                Kn=mo.torque_constant * mo.gear_ratio, m=li.tip_mass, l=li.length,
-                c=li.stiffness, tau=li.damping_time, ke=en.stiffness, ve=en.damping,
-                lam=lam, the=en.surface_angle)
+    return {"J": mo.inertia * mo.gear_ratio**2, "v": mo.viscous_friction * mo.gear_ratio**2,
+            "Kn": mo.torque_constant * mo.gear_ratio, "m": li.tip_mass, "l": li.length,
+            "c": li.stiffness, "tau": li.damping_time, "ke": en.stiffness, "ve": en.damping,
+            "lam": lam, "the": en.surface_angle}
 
 
 def _check_motor(motor):
@@ -218,7 +218,8 @@ def bode_data(plant, omega: np.ndarray | None = None) -> dict:
     for label, contact, name in BODE_PATHS:
         sys = linear_model(plant, contact)
         g = sys[OUTPUTS.index(name), 0].frequency_response(omega)
-        out[label] = (omega, np.asarray(g.magnitude).ravel(), np.unwrap(np.asarray(g.phase).ravel()))
+        phase = np.unwrap(np.asarray(g.phase).ravel())
+        out[label] = (omega, np.asarray(g.magnitude).ravel(), phase)
     return out
 
 
