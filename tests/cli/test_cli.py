@@ -88,7 +88,10 @@ def test_show_loads_back_to_the_identical_scenario(tmp_path):
     original = load_scenario("paper-07-no-do")
     again = load_scenario(path)
     assert again.plant.friction.coulomb_torque == 1.25
-    assert again.model_copy(update={"plant": original.plant}) == original
+    # a --set of the plant edits the design: the controller's model follows (no mismatch)
+    assert again.controller.nominal == again.plant
+    assert again.model_copy(update={"plant": original.plant, "controller": original.controller}
+                            ) == original
     assert scenario_from_dict(tomllib.loads(proc.stdout)) == again
 
 

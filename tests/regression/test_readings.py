@@ -1,21 +1,23 @@
 """Each reading of the spec is one option away, and each behaves as the spec says (§2–§7).
 
-Every case is ``paper-08`` with one ``--set``-style override; the assertions are the
-spec's qualitative statements turned into thresholds that the default reading passes
-and the other reading fails (measured values in comments).
+Every case is ``paper-08`` with one override of the true plant or the controller, applied
+as a study does (:func:`flexarm.io.design.perturb`: the controller keeps its model); the
+assertions are the spec's qualitative statements turned into thresholds that the default
+reading passes and the other reading fails (measured values in comments).
 """
 
 from __future__ import annotations
 
 import pytest
 
-from flexarm.io.scenario import apply_overrides, load_scenario, run_scenario, scenario_metrics
+from flexarm.io.design import perturb
+from flexarm.io.scenario import load_scenario, run_scenario, scenario_metrics
 
 BASE = load_scenario("paper-08")
 
 
 def _run(*overrides):
-    s = apply_overrides(BASE, list(overrides)) if overrides else BASE
+    s = perturb(BASE, overrides) if overrides else BASE
     r = run_scenario(s)
     assert r.status == "completed", r.message
     return r, scenario_metrics(s, r).to_dict()
@@ -94,10 +96,10 @@ def test_gain_bound_is_inactive_when_gains_stay_below_it(base):
 def test_no_coulomb_level_reproduces_the_papers_no_do_row():
     """The report's claim: Table III's baseline (e_p 0.652°, e_f 0.806 N) needs a Γ_c at which
     our baseline already loses the force (e_p ≥ 0.65° only from Γ_c ≈ 1.9 N·m, e_f ≈ 18 N)."""
-    base = apply_overrides(BASE, ["controller.observer=false"])
+    base = perturb(BASE, ["controller.observer=false"])
     found = []
     for gc in (1.0, 1.3, 1.6, 1.9, 2.0):
-        s = apply_overrides(base, [f"plant.friction.coulomb_torque={gc}"])
+        s = perturb(base, [f"plant.friction.coulomb_torque={gc}"])
         m = scenario_metrics(s, run_scenario(s)).to_dict()
         found.append((gc, m["e_p_deg"], m["e_f_N"]))
         assert not (m["e_p_deg"] > 0.5 and m["e_f_N"] < 2.0), (gc, m)

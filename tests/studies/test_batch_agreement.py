@@ -14,7 +14,8 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from flexarm.io.scenario import apply_overrides, run_scenario, scenario_metrics
+from flexarm.io.design import perturb
+from flexarm.io.scenario import run_scenario, scenario_metrics
 from flexarm.sim.batch import METRIC_NAMES, simulate_batch
 
 OVERRIDES = [
@@ -35,7 +36,7 @@ def _close(a: float, b: float, rel: float = 1e-9) -> bool:
 
 @pytest.fixture(scope="module")
 def scenarios(short_base):
-    return [apply_overrides(short_base, o) if o else short_base for o in OVERRIDES]
+    return [perturb(short_base, o) if o else short_base for o in OVERRIDES]
 
 
 def _batch(scenarios, **kw):

@@ -14,8 +14,8 @@ A scenario file is *sparse*: it names a preset and overrides what differs from i
     contact_ratio = 0.8              # fields named as in flexarm.params
     surface_angle_deg = 25.0         # any angle field may be given in degrees with a _deg suffix
 
-    [nominal.motor]                  # the plant the controller believes in (default: the preset's
-    viscous_friction = 0.06          # plant, *not* the overridden true plant above)
+    [nominal.motor]                  # the controller's model is the plant above except what
+    viscous_friction = 0.06          # [nominal] states: a mismatch on purpose (flexarm.io.design)
 
     [controller]                     # any field of flexarm.control.apidsmc.APIDSMC except nominal
     observer = true
@@ -77,6 +77,7 @@ from ..params import (
     plant_preset,
     preset_table,
 )
+from .design import drop_unread, expand_design, mismatch, unread_problems
 
 __all__ = [
     "MetricWindows",
@@ -466,13 +467,20 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
         fail(problems)
 
     base_plant = plant_preset(preset).model_dump()
+    plant = _deep_merge(base_plant, conv.get("plant", {}))
+    # the controller's model is the plant, except what [nominal] states (flexarm.io.design)
+    nominal_over = conv.get("nominal", {})
+    problems += unread_problems(nominal_over, plant)
+    if problems:
+        fail(problems)
     controller = _deep_merge(_controller_defaults(preset), conv.get("controller", {}))
     if isinstance(controller, dict):
-        controller["nominal"] = _deep_merge(base_plant, conv.get("nominal", {}))
+        controller["nominal"] = _deep_merge(plant if isinstance(plant, dict) else base_plant,
+                                            drop_unread(nominal_over))
     full = {k: v for k, v in conv.items() if k not in _SECTIONS}  # unknown keys reach pydantic
     full.setdefault("name", default_name if default_name is not None else "")
     full["preset"] = preset
-    full["plant"] = _deep_merge(base_plant, conv.get("plant", {}))
+    full["plant"] = plant
     full["controller"] = controller
     full["sim"] = conv.get("sim", {})
     full["metrics"] = conv.get("metrics", {})
@@ -548,11 +556,39 @@ def _model_table(model: BaseModel) -> dict:
     return out
 
 
+def _nominal_table(s: Scenario) -> dict:
+    """The controller's model as its stated mismatch: the values that differ from the plant.
+
+    Each is commented with the plant's value (what the controller would otherwise use).
+    """
+    plant, full = _model_table(s.plant), _model_table(s.controller.nominal)
+    diff = mismatch(_plain(full), _plain(plant))
+
+    def mark(d: dict, f: dict, p: dict) -> dict:
+        out = {}
+        for key, value in d.items():
+            if isinstance(value, dict) and isinstance(f.get(key), dict):
+                out[key] = mark(value, f[key], p.get(key) if isinstance(p.get(key), dict)
+                                else {})
+                continue
+            other = _plain(p.get(key))
+            text = (p[key].comment if isinstance(p.get(key), _Commented)
+                    else _toml_value(other) if other is not None else "not set")
+            own = f.get(key)
+            note = f"{own.comment}; " if isinstance(own, _Commented) else ""
+            out[key] = _Commented(_plain(own), f"{note}differs from the plant: {text}")
+        return out
+    return mark(diff, full, plant)
+
+
 def _scenario_table(s: Scenario) -> dict:
-    """The resolved scenario as the nested table of its TOML file (nominal at top level)."""
+    """The resolved scenario as the nested table of its TOML file (nominal at top level).
+
+    ``nominal`` holds only the stated mismatch (see :mod:`flexarm.io.design`).
+    """
     d = {"name": s.name, "description": s.description, "preset": s.preset}
     d["plant"] = _model_table(s.plant)
-    d["nominal"] = _model_table(s.controller.nominal)
+    d["nominal"] = _nominal_table(s)
     ctrl = _model_table(s.controller)
     del ctrl["nominal"]
     d["controller"] = ctrl
@@ -612,7 +648,12 @@ def scenario_to_toml(s: Scenario) -> str:
     """
     lines = [(f"# flexarm scenario {s.name!r}, resolved: every default filled in, SI units "
              "(angles in rad, degrees in comments)")]
-    _emit(_scenario_table(s), "", lines)
+    table = _scenario_table(s)
+    _emit(table, "", lines)
+    at = next(i for i, line in enumerate(lines) if line.startswith("[nominal"))
+    lines.insert(at, "# the controller's model is the plant above, except the values stated in "
+                     "[nominal] (a mismatch on purpose): " +
+                 ("each marked with the plant's value" if table["nominal"] else "none"))
     return "\n".join(lines) + "\n"
 
 
@@ -657,7 +698,8 @@ def _diff(a: dict, b: dict) -> dict:
     return out
 
 
-def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...]) -> Scenario:
+def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
+                    carry_nominal: bool = True) -> Scenario:
     """A new scenario with ``key.path=value`` overrides (the CLI's ``--set``).
 
     Keys are written as in a scenario file (``plant.environment.contact_ratio``,
@@ -665,6 +707,11 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...]) -> Scen
     may take ``_deg``). The value is a TOML literal (``0.7``, ``false``, ``"abs"``,
     ``{kind = "constant", angle = 0.1}``); a bare word that is not valid TOML is taken as a
     string (``--set preset=table1_si``). See the module docstring for ``preset``.
+
+    ``carry_nominal`` (the default, as a scenario file): a ``plant.`` key edits the design,
+    the controller's model follows except where it states a mismatch. ``False`` (the
+    studies, :func:`flexarm.io.design.perturb`): a ``plant.`` key changes the true plant
+    only and the controller keeps its model. ``design.X`` sets both in either mode.
     """
     if isinstance(overrides, str):
         overrides = [overrides]
@@ -676,7 +723,10 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...]) -> Scen
             raise ParameterError(f"--set {item!r}: expected key.path=value, e.g. "
                                  "plant.environment.contact_ratio=0.7")
         parsed.append((path, _parse_literal(raw.strip(), item), item))
+    parsed = expand_design(parsed)
     data = _plain(_scenario_table(s))
+    if not carry_nominal:  # keep the controller's whole model (its unread fields follow)
+        data["nominal"] = drop_unread(_plain(_model_table(s.controller.nominal)))
     new_presets = [v for p, v, _ in parsed if p == ["preset"]]
     if new_presets and new_presets[-1] != s.preset:
         old = _plain(_scenario_table(scenario_from_dict({"name": s.name, "preset": s.preset})))

@@ -93,6 +93,12 @@ def _print_summary(summary: dict, console, title: str) -> None:
     fr = summary["fractions"]
     console.print("outcomes: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in fr.items()),
                   markup=False)
+    model = summary.get("controller_model")
+    if model:
+        mismatch = model["mismatch"]
+        console.print(f"controller's model: {model['model']}; stated mismatch: "
+                      f"{mismatch if isinstance(mismatch, str) else ', '.join(mismatch)}",
+                      markup=False)
     worst = summary["worst"]
     if worst["runs"]:
         console.print(f"worst by {worst['by']}:", markup=False)

@@ -140,9 +140,9 @@ def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: 
     for key, b in bases.items():
         if isinstance(b, bool) or not isinstance(b, (int, float)):
             raise ParameterError(f"--dist {key}: the base value {b!r} is not a number")
-    from ..io.scenario import apply_overrides
+    from ..io.design import perturb
 
-    apply_overrides(base, [f"{k}={format_value(float(b))}" for k, b in bases.items()])
+    perturb(base, [f"{k}={format_value(float(b))}" for k, b in bases.items()])
     variants = tuple(sample_variant(base, dists, seed, k, bases) for k in range(int(samples)))
     config = {"distributions": [d.describe() for d in dists], "samples": int(samples),
               "seed": seed}

@@ -2,7 +2,8 @@
 
 A study is a base :class:`~flexarm.io.scenario.Scenario` and a list of
 :class:`Variant` s, each a list of ``key.path=value`` overrides (as ``flexarm run
---set``, applied with :func:`flexarm.io.scenario.apply_overrides`). The variants are cut
+--set``, applied with :func:`flexarm.io.design.perturb`: a ``plant.`` key changes the true
+plant and the controller keeps the base's model; ``design.`` changes both). The variants are cut
 into chunks; each chunk is one call of :func:`flexarm.sim.batch.simulate_batch` (all
 cores through numba's ``prange`` locally, or one serial batch per Dask worker thread).
 
@@ -130,7 +131,10 @@ class StudyResult:
     computed_chunks: int = 0
 
     def summary(self, **kw) -> dict:
-        return summarize(self.table, **kw)
+        from ..io.design import controller_model
+
+        return {**summarize(self.table, **kw),
+                "controller_model": controller_model(self.plan.base)}
 
 
 # --------------------------------------------------------------------------- files
@@ -206,14 +210,15 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     """
     import pandas as pd
 
-    from ..io.scenario import apply_overrides
+    from ..io.design import perturb
     from ..sim.batch import METRIC_NAMES, simulate_batch
 
     scenarios: list = []
     messages: list[str] = []
     for v in variants:
         try:
-            s = apply_overrides(base, list(v.overrides)) if v.overrides else base
+            # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
+            s = perturb(base, v.overrides) if v.overrides else base
             scenarios.append(s)
             messages.append("")
         except ParameterError as exc:
@@ -515,9 +520,11 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
         ds = xr.concat([traces[i] for i in sorted(traces)], dim="run")
     if directory is not None:
         _write_parquet(directory / TABLE, table)
-        _write_json(directory / SUMMARY, summarize(table))
-    return StudyResult(plan=plan, table=table, traces=ds, directory=directory,
-                       resumed_chunks=resumed, computed_chunks=len(todo))
+    result = StudyResult(plan=plan, table=table, traces=ds, directory=directory,
+                         resumed_chunks=resumed, computed_chunks=len(todo))
+    if directory is not None:
+        _write_json(directory / SUMMARY, result.summary())
+    return result
 
 
 def _no_valid_runs(pq: Path) -> bool:

@@ -9,6 +9,10 @@ An axis is a key path as in ``flexarm run --set`` and a list of values::
 
 ``grid`` runs every combination (the first axis varies slowest); ``oat`` (one at a
 time) runs the base scenario, then each axis alone with the others at their base values.
+
+A ``plant.`` axis perturbs the true plant and the controller keeps the base scenario's
+model (the robustness question); ``nominal.`` changes the controller's model only and
+``design.`` both together (:mod:`flexarm.io.design`).
 """
 
 from __future__ import annotations
@@ -33,7 +37,9 @@ _REL = re.compile(r"^\s*([+-]?\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)\s*%\s*$")
 def base_value(scenario, key: str):
     """The value of ``key`` (a ``--set`` key path) in a resolved scenario.
 
-    ``nominal.*`` is the controller's plant model; a ``_deg`` suffix gives degrees.
+    ``nominal.*`` is the controller's plant model, ``design.*`` the plant's value (a study
+    sets it for the plant and the controller's model together); a ``_deg`` suffix gives
+    degrees.
     """
     from ..params import DEG_PER_RAD
 
@@ -45,11 +51,13 @@ def base_value(scenario, key: str):
     head, rest = path[0], path[1:]
     if head == "nominal":
         node = scenario.controller.nominal
+    elif head == "design":
+        node = scenario.plant
     elif head in ("plant", "controller", "sim", "metrics"):
         node = getattr(scenario, head)
     else:
         raise ParameterError(f"{key}: unknown key (a key path starts with plant, nominal, "
-                             "controller, sim or metrics)")
+                             "design, controller, sim or metrics)")
     from pydantic import BaseModel
 
     for part in rest:
@@ -178,11 +186,11 @@ def sweep_plan(base, axes: list[Axis] | list[str], *, mode: Literal["grid", "oat
         raise ParameterError(f"sweep: an axis is given twice: {keys}")
     if mode not in ("grid", "oat"):
         raise ParameterError(f"mode = {mode!r}: valid modes are 'grid', 'oat'")
-    from ..io.scenario import apply_overrides
+    from ..io.design import perturb
 
     bases = {a.key: base_value(base, a.key) for a in axes}
     # the keys are checked by setting each to its own base value (values are checked per run)
-    apply_overrides(base, [f"{k}={format_value(b)}" for k, b in bases.items()])
+    perturb(base, [f"{k}={format_value(b)}" for k, b in bases.items()])
     combos: list[dict] = []
     if mode == "grid":
         for values in itertools.product(*(a.values for a in axes)):
