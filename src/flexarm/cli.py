@@ -182,10 +182,14 @@ def run(
              "metrics.json and the resolved scenario.toml."),
     csv: Path | None = typer.Option(None, "--csv", metavar="FILE",
                                     help="Also write the traces as CSV (for a spreadsheet)."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 1 when the task failed (a task "
+                                "verdict: no contact, force not regulated, saturated, λ̂ at a "
+                                "bound, tracking), not only when the simulation did."),
     verbose: bool = _VERBOSE,
     quiet: bool = _QUIET,
 ):
-    """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more)."""
+    """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more) and the task
+    verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
         from . import __version__
         from .io.results import check_writable
@@ -201,11 +205,14 @@ def run(
         result = run_scenario(s)
         metrics = scenario_metrics(s, result)
         record = metrics.to_dict()
+        from .analysis.verdict import run_verdict
+
+        verdict = run_verdict(s, result, metrics)
         summary = {
             "scenario": s.name, **record, "message": result.message,
             "contact_ratio": s.plant.environment.contact_ratio,
             "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
-            "flexarm_version": __version__,
+            "verdict": verdict.to_dict(), "flexarm_version": __version__,
         }
         if as_json:
             typer.echo(json.dumps(summary))
@@ -223,6 +230,7 @@ def run(
                 console.print(s.description, markup=False)
             console.print(table)
             console.print(result.message, markup=False)
+            console.print(verdict.line(), markup=False, soft_wrap=True)
         written = []
         if output is not None:
             written += _write_run_output(result, s, output, summary)
@@ -234,6 +242,9 @@ def run(
             _console().print("wrote: " + ", ".join(str(p) for p in written), markup=False)
         if not result.success:
             raise _Exit(EXIT_SIM_FAILED, f"{s.name}: {result.message}", "simulation failed")
+        if strict and not verdict.passed:
+            raise _Exit(EXIT_SIM_FAILED, f"{s.name}: " + "; ".join(verdict.failures),
+                        "task failed (--strict)")
 
 
 def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
@@ -251,7 +262,7 @@ def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
 
     paths = save_figures(result, output)
     prov = {k: v for k, v in provenance(s, result, command=command).items()
-            if k != "scenario_toml"}
+            if k not in ("scenario_toml", "verdict")}  # the verdict is in the summary
     paths.append(write_text(Path(output) / "metrics.json",
                             json.dumps({**summary, "provenance": prov}, indent=2) + "\n"))
     paths.append(write_text(Path(output) / "scenario.toml", scenario_to_toml(s)))

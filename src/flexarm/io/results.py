@@ -102,6 +102,11 @@ def provenance(scenario, result=None, *, command: str | None = None) -> dict[str
         attrs.update(method=result.method, substeps=int(result.substeps),
                      status=result.status, message=result.message,
                      events_lost=int(result.events_lost))
+        from ..analysis.verdict import run_verdict
+
+        verdict = run_verdict(scenario, result)
+        attrs.update(task="done" if verdict.passed else "failed",
+                     verdict=json.dumps(verdict.to_dict(), sort_keys=True))
     return attrs
 
 

@@ -93,6 +93,10 @@ def _print_summary(summary: dict, console, title: str) -> None:
     fr = summary["fractions"]
     console.print("outcomes: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in fr.items()),
                   markup=False)
+    verdicts = summary.get("verdicts")
+    if verdicts:
+        console.print("task verdicts (fraction of runs passing): " + ", ".join(
+            f"{k} {100 * v:.1f} %" for k, v in verdicts.items()), markup=False)
     model = summary.get("controller_model")
     if model:
         mismatch = model["mismatch"]
@@ -129,8 +133,9 @@ def _finish(result, summary, as_json: bool, quiet: bool, title: str, extra: dict
     console.print(f"{summary['n_runs']} runs ({result.resumed_chunks} chunks found done, "
                   f"{result.computed_chunks} computed): completed {100 * fr['completed']:.1f} %, "
                   f"diverged {100 * fr['diverged']:.1f} %, failed {100 * fr['failed']:.1f} %, "
-                  f"invalid {100 * fr['invalid']:.1f} %; table {result.directory / 'runs.parquet'}",
-                  markup=False)
+                  f"invalid {100 * fr['invalid']:.1f} %; task done "
+                  f"{100 * summary.get('verdicts', {}).get('passed', 0.0):.1f} %; "
+                  f"table {result.directory / 'runs.parquet'}", markup=False)
 
 
 def _base(scenario: str, sets):

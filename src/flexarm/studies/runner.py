@@ -256,9 +256,33 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     df["status"] = status.astype(str)
     df["failure_time_s"] = failure
     df["message"] = messages
+    _verdict_columns(df, scenarios, metrics, status)
     df = _columns(df)
     tr = _chunk_traces(scenarios, start) if traces else None
     return df, tr
+
+
+def _verdict_columns(df, scenarios, metrics, status) -> None:
+    """The task verdicts of each row (:mod:`flexarm.analysis.verdict`; the force at t_f:
+    the kernel keeps no traces), one boolean column each, and the failures as text."""
+    from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics
+
+    cols = {c: [] for c in VERDICT_COLUMNS}
+    failures = []
+    for i, s in enumerate(scenarios):
+        if s is None:
+            for c in VERDICT_COLUMNS:
+                cols[c].append(False)
+            failures.append("invalid")
+            continue
+        v = verdict_from_metrics({**{k: a[i] for k, a in metrics.items()},
+                                  "status": str(status[i])}, s)
+        for c, ok in v.columns().items():
+            cols[c].append(bool(ok))
+        failures.append("; ".join(v.failures))
+    for c in VERDICT_COLUMNS:
+        df[c] = np.array(cols[c], dtype=bool)
+    df["verdict_failures"] = failures
 
 
 def _chunk_traces(scenarios, start: int):
@@ -577,6 +601,10 @@ def summarize(table, *, metrics: Sequence[str] = SUMMARY_METRICS, worst_by: str 
                     "min": float(v.min()), "p5": float(q[0]), "median": float(q[1]),
                     "p95": float(q[2]), "max": float(v.max()), "n": int(v.size)}
     out["metrics"] = stats
+    from ..analysis.verdict import summary_fractions
+
+    # fraction of all runs passing each task verdict (invalid and failed runs count as failed)
+    out["verdicts"] = summary_fractions(table)
     param_cols = [c for c in table.columns if "." in c]
     worst = ok.sort_values(worst_by, ascending=False).head(n_worst)
     out["worst"] = {"by": worst_by, "runs": [
