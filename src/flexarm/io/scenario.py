@@ -745,9 +745,11 @@ def build(s: Scenario):
 
 def run_scenario(s: Scenario, *, method: str = "compiled", raise_on_failure: bool = False):
     """Simulate a scenario; returns the :class:`~flexarm.sim.result.SimulationResult`."""
+    from ..sim.cost import check_log_memory
     from ..sim.engine import simulate
 
     plant, controller, settings = build(s)
+    check_log_memory(settings, controller)  # before anything is allocated
     return simulate(plant, controller, settings, method=method, raise_on_failure=raise_on_failure)
 
 

@@ -90,7 +90,10 @@ def choose_substeps(p: np.ndarray, settings: SimSettings) -> int:
     if settings.substeps is not None:
         return settings.substeps
     rate = fastest_rate(p)
-    return max(1, math.ceil(settings.sample_time * rate / settings.step_stiffness - 1e-9))
+    from .cost import check_substeps  # capped, with the parameter to blame (issue 14)
+
+    return check_substeps(p, settings, max(1, math.ceil(
+        settings.sample_time * rate / settings.step_stiffness - 1e-9)))
 
 
 def _check_types(plant, settings, initial):

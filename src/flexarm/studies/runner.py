@@ -219,6 +219,7 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
         try:
             # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
             s = perturb(base, v.overrides) if v.overrides else base
+            _check_substeps(s)  # a model too stiff to integrate is an invalid row
             scenarios.append(s)
             messages.append("")
         except ParameterError as exc:
@@ -262,6 +263,14 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     return df, tr
 
 
+def _check_substeps(s) -> None:
+    """ParameterError when the automatic sub-steps of ``s`` exceed the cap (flexarm.sim.cost)."""
+    from ..plant.model import plant_vector
+    from ..sim.engine import choose_substeps
+
+    choose_substeps(plant_vector(s.plant), s.sim)
+
+
 def _verdict_columns(df, scenarios, metrics, status) -> None:
     """The task verdicts of each row (:mod:`flexarm.analysis.verdict`; the force at t_f:
     the kernel keeps no traces), one boolean column each, and the failures as text."""
@@ -291,6 +300,11 @@ def _chunk_traces(scenarios, start: int):
 
     from ..io.scenario import run_scenario
 
+    from ..sim.cost import check_log_memory
+
+    valid = [s for s in scenarios if s is not None]
+    if valid:  # the chunk's traces are held together: refuse before running any
+        check_log_memory(valid[0].sim, valid[0].controller, runs=len(valid))
     runs, data = [], {}
     n_time = None
     time_axis = None

@@ -28,8 +28,10 @@ import numpy as np
 from ..errors import ParameterError
 from .runner import DEFAULT_CHUNK_SIZE, StudyPlan, Variant
 
-__all__ = ["Axis", "base_value", "format_value", "parse_axis", "sweep_plan"]
+__all__ = ["MAX_RUNS", "Axis", "base_value", "format_value", "parse_axis", "sweep_plan"]
 
+#: the largest sweep (as Monte Carlo's samples): a bigger grid is refused before allocation
+MAX_RUNS = 10_000_000
 _LIN = re.compile(r"^\s*lin\(\s*([^,]+),\s*([^,]+),\s*(\d+)\s*\)\s*$")
 _REL = re.compile(r"^\s*([+-]?\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)\s*%\s*$")
 
@@ -186,6 +188,15 @@ def sweep_plan(base, axes: list[Axis] | list[str], *, mode: Literal["grid", "oat
         raise ParameterError(f"sweep: an axis is given twice: {keys}")
     if mode not in ("grid", "oat"):
         raise ParameterError(f"mode = {mode!r}: valid modes are 'grid', 'oat'")
+    sizes = [len(a.values) for a in axes]
+    n_runs = math.prod(sizes) if mode == "grid" else 1 + sum(sizes)
+    if n_runs > MAX_RUNS:  # refused before anything is allocated
+        how = " × ".join(map(str, sizes)) if mode == "grid" else \
+            "1 + " + " + ".join(map(str, sizes))
+        raise ParameterError(
+            f"sweep: the {mode} has {n_runs:.3g} runs ({how}), more than the limit of "
+            f"{MAX_RUNS} runs; give fewer values per axis, fewer axes, or --oat (one at a "
+            "time)")
     from ..io.design import perturb
 
     bases = {a.key: base_value(base, a.key) for a in axes}
