@@ -26,6 +26,7 @@ import typer
 
 EXIT_SIM_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 #: the paper scenarios behind Table III, (with DO, without DO) per λ
 TABLE3_SCENARIOS = {0.8: ("paper-08", "paper-08-no-do"), 0.7: ("paper-07", "paper-07-no-do")}
@@ -85,8 +86,19 @@ def _errors(verbose: bool):
             traceback.print_exc()
         typer.echo(f"flexarm: simulation failed: {_one_line(exc)}", err=True)
         raise typer.Exit(EXIT_SIM_FAILED) from None
-    except (typer.Exit, typer.Abort, KeyboardInterrupt):
+    except KeyboardInterrupt:
+        # Ctrl-C: one line and the shell's code for SIGINT; files being written are removed
+        # (flexarm._atomic), a study resumes where it stopped
+        typer.echo("flexarm: interrupted", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except (typer.Exit, typer.Abort):
         raise
+    except OSError as exc:  # a write that failed half-way (disk full, I/O error): exit 1
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} (nothing was left "
+                   "half-written)", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
     except Exception as exc:
         if verbose:
             traceback.print_exc()

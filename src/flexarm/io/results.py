@@ -32,7 +32,7 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 from pathlib import Path
 
-from .._atomic import atomic_write
+from .._atomic import atomic_write, write_bytes
 from ..errors import ParameterError
 
 __all__ = [
@@ -148,8 +148,9 @@ def write_netcdf(result, scenario, path, *, command: str | None = None) -> Path:
     ds = result_dataset(result, scenario, command=command)
     encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars
                 if ds[name].dtype.kind == "f"}
-    return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine=ENGINE, encoding=encoding,
-                                                       invalid_netcdf=False))
+    # built in memory, then written as plain bytes: a failing disk is one OSError here
+    data = ds.to_netcdf(engine=ENGINE, encoding=encoding, invalid_netcdf=False)
+    return write_bytes(path, data)
 
 
 def write_csv(result, path) -> Path:

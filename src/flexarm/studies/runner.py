@@ -158,7 +158,9 @@ def _write_parquet(path: Path, df) -> None:
 
 
 def _write_netcdf(path: Path, ds) -> None:
-    atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    from .._atomic import write_bytes
+
+    write_bytes(path, ds.to_netcdf(engine="h5netcdf"))  # built in memory (see write_bytes)
 
 
 def read_table(directory) -> Any:
@@ -490,7 +492,12 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
     # connect first: a bad scheduler is bad input, and leaves no files behind
     client, cleanup = _connect(scheduler, workers) if scheduler is not None else (None, None)
     try:
-        return _run(plan, key, directory, workers, client, progress, pd)
+        if directory is None:
+            return _run(plan, key, directory, workers, client, progress, pd)
+        from .lock import study_lock
+
+        with study_lock(directory):  # one process per study directory
+            return _run(plan, key, directory, workers, client, progress, pd)
     finally:
         if cleanup is not None:
             cleanup()
