@@ -26,6 +26,7 @@ import typer
 
 EXIT_SIM_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 #: the paper scenarios behind Table III, (with DO, without DO) per λ
 from .scenarios import PAPER_RUNS as TABLE3_SCENARIOS  # noqa: E402
@@ -85,8 +86,19 @@ def _errors(verbose: bool):
             traceback.print_exc()
         typer.echo(f"flexarm: simulation failed: {_one_line(exc)}", err=True)
         raise typer.Exit(EXIT_SIM_FAILED) from None
-    except (typer.Exit, typer.Abort, KeyboardInterrupt):
+    except KeyboardInterrupt:
+        # Ctrl-C: one line and the shell's code for SIGINT; files being written are removed
+        # (flexarm._atomic), a study resumes where it stopped
+        typer.echo("flexarm: interrupted", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except (typer.Exit, typer.Abort):
         raise
+    except OSError as exc:  # a write that failed half-way (disk full, I/O error): exit 1
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} (nothing was left "
+                   "half-written)", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
     except Exception as exc:
         if verbose:
             traceback.print_exc()
@@ -182,10 +194,14 @@ def run(
              "metrics.json and the resolved scenario.toml."),
     csv: Path | None = typer.Option(None, "--csv", metavar="FILE",
                                     help="Also write the traces as CSV (for a spreadsheet)."),
+    strict: bool = typer.Option(False, "--strict", help="Exit 1 when the task failed (a task "
+                                "verdict: no contact, force not regulated, saturated, λ̂ at a "
+                                "bound, tracking), not only when the simulation did."),
     verbose: bool = _VERBOSE,
     quiet: bool = _QUIET,
 ):
-    """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more)."""
+    """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more) and the task
+    verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
         from . import __version__
         from .io.results import check_writable
@@ -201,11 +217,14 @@ def run(
         result = run_scenario(s)
         metrics = scenario_metrics(s, result)
         record = metrics.to_dict()
+        from .analysis.verdict import run_verdict
+
+        verdict = run_verdict(s, result, metrics)
         summary = {
             "scenario": s.name, **record, "message": result.message,
             "contact_ratio": s.plant.environment.contact_ratio,
             "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
-            "flexarm_version": __version__,
+            "verdict": verdict.to_dict(), "flexarm_version": __version__,
         }
         if as_json:
             typer.echo(json.dumps(summary))
@@ -223,6 +242,7 @@ def run(
                 console.print(s.description, markup=False)
             console.print(table)
             console.print(result.message, markup=False)
+            console.print(verdict.line(), markup=False, soft_wrap=True)
         written = []
         if output is not None:
             written += _write_run_output(result, s, output, summary)
@@ -234,6 +254,9 @@ def run(
             _console().print("wrote: " + ", ".join(str(p) for p in written), markup=False)
         if not result.success:
             raise _Exit(EXIT_SIM_FAILED, f"{s.name}: {result.message}", "simulation failed")
+        if strict and not verdict.passed:
+            raise _Exit(EXIT_SIM_FAILED, f"{s.name}: " + "; ".join(verdict.failures),
+                        "task failed (--strict)")
 
 
 def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
@@ -251,7 +274,7 @@ def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
 
     paths = save_figures(result, output)
     prov = {k: v for k, v in provenance(s, result, command=command).items()
-            if k != "scenario_toml"}
+            if k not in ("scenario_toml", "verdict")}  # the verdict is in the summary
     paths.append(write_text(Path(output) / "metrics.json",
                             json.dumps({**summary, "provenance": prov}, indent=2) + "\n"))
     paths.append(write_text(Path(output) / "scenario.toml", scenario_to_toml(s)))

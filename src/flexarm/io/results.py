@@ -32,7 +32,7 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 from pathlib import Path
 
-from .._atomic import atomic_write
+from .._atomic import atomic_write, write_bytes
 from ..errors import ParameterError
 
 __all__ = [
@@ -102,6 +102,11 @@ def provenance(scenario, result=None, *, command: str | None = None) -> dict[str
         attrs.update(method=result.method, substeps=int(result.substeps),
                      status=result.status, message=result.message,
                      events_lost=int(result.events_lost))
+        from ..analysis.verdict import run_verdict
+
+        verdict = run_verdict(scenario, result)
+        attrs.update(task="done" if verdict.passed else "failed",
+                     verdict=json.dumps(verdict.to_dict(), sort_keys=True))
     return attrs
 
 
@@ -143,8 +148,9 @@ def write_netcdf(result, scenario, path, *, command: str | None = None) -> Path:
     ds = result_dataset(result, scenario, command=command)
     encoding = {name: {"zlib": True, "complevel": 4} for name in ds.data_vars
                 if ds[name].dtype.kind == "f"}
-    return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine=ENGINE, encoding=encoding,
-                                                       invalid_netcdf=False))
+    # built in memory, then written as plain bytes: a failing disk is one OSError here
+    data = ds.to_netcdf(engine=ENGINE, encoding=encoding, invalid_netcdf=False)
+    return write_bytes(path, data)
 
 
 def write_csv(result, path) -> Path:

@@ -2,7 +2,8 @@
 
 A study is a base :class:`~flexarm.io.scenario.Scenario` and a list of
 :class:`Variant` s, each a list of ``key.path=value`` overrides (as ``flexarm run
---set``, applied with :func:`flexarm.io.scenario.apply_overrides`). The variants are cut
+--set``, applied with :func:`flexarm.io.design.perturb`: a ``plant.`` key changes the true
+plant and the controller keeps the base's model; ``design.`` changes both). The variants are cut
 into chunks; each chunk is one call of :func:`flexarm.sim.batch.simulate_batch` (all
 cores through numba's ``prange`` locally, or one serial batch per Dask worker thread).
 
@@ -131,7 +132,10 @@ class StudyResult:
     computed_chunks: int = 0
 
     def summary(self, **kw) -> dict:
-        return summarize(self.table, **kw)
+        from ..io.design import controller_model
+
+        return {**summarize(self.table, **kw),
+                "controller_model": controller_model(self.plan.base)}
 
 
 # --------------------------------------------------------------------------- files
@@ -155,7 +159,9 @@ def _write_parquet(path: Path, df) -> None:
 
 
 def _write_netcdf(path: Path, ds) -> None:
-    atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    from .._atomic import write_bytes
+
+    write_bytes(path, ds.to_netcdf(engine="h5netcdf"))  # built in memory (see write_bytes)
 
 
 def read_table(directory) -> Any:
@@ -207,14 +213,16 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     """
     import pandas as pd
 
-    from ..io.scenario import apply_overrides
+    from ..io.design import perturb
     from ..sim.batch import METRIC_NAMES, simulate_batch
 
     scenarios: list = []
     messages: list[str] = []
     for v in variants:
         try:
-            s = apply_overrides(base, list(v.overrides)) if v.overrides else base
+            # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
+            s = perturb(base, v.overrides) if v.overrides else base
+            _check_substeps(s)  # a model too stiff to integrate is an invalid row
             scenarios.append(s)
             messages.append("")
         except ParameterError as exc:
@@ -252,9 +260,41 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     df["status"] = status.astype(str)
     df["failure_time_s"] = failure
     df["message"] = messages
+    _verdict_columns(df, scenarios, metrics, status)
     df = _columns(df)
     tr = _chunk_traces(scenarios, start) if traces else None
     return df, tr
+
+
+def _check_substeps(s) -> None:
+    """ParameterError when the automatic sub-steps of ``s`` exceed the cap (flexarm.sim.cost)."""
+    from ..plant.model import plant_vector
+    from ..sim.engine import choose_substeps
+
+    choose_substeps(plant_vector(s.plant), s.sim)
+
+
+def _verdict_columns(df, scenarios, metrics, status) -> None:
+    """The task verdicts of each row (:mod:`flexarm.analysis.verdict`; the force at t_f:
+    the kernel keeps no traces), one boolean column each, and the failures as text."""
+    from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics
+
+    cols = {c: [] for c in VERDICT_COLUMNS}
+    failures = []
+    for i, s in enumerate(scenarios):
+        if s is None:
+            for c in VERDICT_COLUMNS:
+                cols[c].append(False)
+            failures.append("invalid")
+            continue
+        v = verdict_from_metrics({**{k: a[i] for k, a in metrics.items()},
+                                  "status": str(status[i])}, s)
+        for c, ok in v.columns().items():
+            cols[c].append(bool(ok))
+        failures.append("; ".join(v.failures))
+    for c in VERDICT_COLUMNS:
+        df[c] = np.array(cols[c], dtype=bool)
+    df["verdict_failures"] = failures
 
 
 def _chunk_traces(scenarios, start: int):
@@ -263,6 +303,11 @@ def _chunk_traces(scenarios, start: int):
 
     from ..io.scenario import run_scenario
 
+    from ..sim.cost import check_log_memory
+
+    valid = [s for s in scenarios if s is not None]
+    if valid:  # the chunk's traces are held together: refuse before running any
+        check_log_memory(valid[0].sim, valid[0].controller, runs=len(valid))
     runs, data = [], {}
     n_time = None
     time_axis = None
@@ -448,7 +493,12 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
     # connect first: a bad scheduler is bad input, and leaves no files behind
     client, cleanup = _connect(scheduler, workers) if scheduler is not None else (None, None)
     try:
-        return _run(plan, key, directory, workers, client, progress, pd)
+        if directory is None:
+            return _run(plan, key, directory, workers, client, progress, pd)
+        from .lock import study_lock
+
+        with study_lock(directory):  # one process per study directory
+            return _run(plan, key, directory, workers, client, progress, pd)
     finally:
         if cleanup is not None:
             cleanup()
@@ -516,9 +566,11 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
         ds = xr.concat([traces[i] for i in sorted(traces)], dim="run")
     if directory is not None:
         _write_parquet(directory / TABLE, table)
-        _write_json(directory / SUMMARY, summarize(table))
-    return StudyResult(plan=plan, table=table, traces=ds, directory=directory,
-                       resumed_chunks=resumed, computed_chunks=len(todo))
+    result = StudyResult(plan=plan, table=table, traces=ds, directory=directory,
+                         resumed_chunks=resumed, computed_chunks=len(todo))
+    if directory is not None:
+        _write_json(directory / SUMMARY, result.summary())
+    return result
 
 
 def _no_valid_runs(pq: Path) -> bool:
@@ -571,6 +623,10 @@ def summarize(table, *, metrics: Sequence[str] = SUMMARY_METRICS, worst_by: str 
                     "min": float(v.min()), "p5": float(q[0]), "median": float(q[1]),
                     "p95": float(q[2]), "max": float(v.max()), "n": int(v.size)}
     out["metrics"] = stats
+    from ..analysis.verdict import summary_fractions
+
+    # fraction of all runs passing each task verdict (invalid and failed runs count as failed)
+    out["verdicts"] = summary_fractions(table)
     param_cols = [c for c in table.columns if "." in c]
     worst = ok.sort_values(worst_by, ascending=False).head(n_worst)
     out["worst"] = {"by": worst_by, "runs": [
