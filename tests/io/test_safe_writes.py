@@ -53,7 +53,7 @@ def test_stale_temp_files_of_dead_writers_are_cleaned_on_the_next_write(tmp_path
 
 
 def test_ctrl_c_is_one_line_and_exit_130(capsys):
-    from flexarm.cli import _errors
+    from flexarm.cli._common import _errors
 
     with pytest.raises(typer.Exit) as info, _errors(False):
         raise KeyboardInterrupt
@@ -62,7 +62,7 @@ def test_ctrl_c_is_one_line_and_exit_130(capsys):
 
 
 def test_a_failed_write_is_exit_1_in_one_line(capsys):
-    from flexarm.cli import _errors
+    from flexarm.cli._common import _errors
 
     with pytest.raises(typer.Exit) as info, _errors(False):
         raise OSError(errno.ENOSPC, "No space left on device")

@@ -9,7 +9,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from flexarm.studies.cli import register
+from flexarm.cli.studies import register
 
 SHORT = ["--set", "sim.duration=5.0"]
 

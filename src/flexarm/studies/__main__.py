@@ -5,7 +5,7 @@ The same commands as ``flexarm study|sweep|mc`` once the main app registers them
 
 import typer
 
-from .cli import register
+from ..cli.studies import register
 
 app = typer.Typer(name="flexarm-studies", add_completion=False, no_args_is_help=True,
                   pretty_exceptions_enable=False,

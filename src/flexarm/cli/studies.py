@@ -147,7 +147,7 @@ def _base(scenario: str, sets):
 
 def register(app: typer.Typer) -> None:
     """Add the ``study``, ``sweep`` and ``mc`` commands to ``app``."""
-    from ..cli import _errors
+    from ._common import _errors
 
     @app.command("study")
     def study(
@@ -166,7 +166,7 @@ def register(app: typer.Typer) -> None:
         """Run one of the paper's robustness studies; print its claims beside our numbers."""
         with _errors(verbose):
             from ..plots import save_figures
-            from .paper import PAPER_STUDIES, run_paper_study
+            from ..studies.paper import PAPER_STUDIES, run_paper_study
 
             if name not in PAPER_STUDIES:
                 from ..errors import ParameterError
@@ -212,8 +212,8 @@ def register(app: typer.Typer) -> None:
     ):
         """Sweep scenario keys over a grid (or one at a time); one row per run."""
         with _errors(verbose):
-            from .runner import DEFAULT_CHUNK_SIZE, run_plan
-            from .sweep import sweep_plan
+            from ..studies.runner import DEFAULT_CHUNK_SIZE, run_plan
+            from ..studies.sweep import sweep_plan
 
             base = _base(scenario, set_)
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
@@ -248,8 +248,8 @@ def register(app: typer.Typer) -> None:
     ):
         """Monte Carlo over parameter distributions, each sample seeded on its own."""
         with _errors(verbose):
-            from .montecarlo import mc_plan, replay_sample
-            from .runner import DEFAULT_CHUNK_SIZE, run_plan
+            from ..studies.montecarlo import mc_plan, replay_sample
+            from ..studies.runner import DEFAULT_CHUNK_SIZE, run_plan
 
             base = _base(scenario, set_)
             if replay is not None:

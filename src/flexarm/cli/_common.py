@@ -1,0 +1,137 @@
+"""What every command shares: exit codes, the one-line error handler, options, tables."""
+
+from __future__ import annotations
+
+import traceback
+from contextlib import contextmanager
+from pathlib import Path
+
+import typer
+
+EXIT_SIM_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+_VERBOSE = typer.Option(False, "--verbose", "-v", help="Show tracebacks on errors.")
+_QUIET = typer.Option(False, "--quiet", "-q", help="No progress or informational output.")
+_SET = typer.Option(None, "--set", "-s", metavar="KEY=VALUE",
+                    help="Override a scenario key, e.g. plant.environment.contact_ratio=0.7 "
+                         "(value: a TOML literal). Repeatable.")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+class _Exit(Exception):
+    """Leave with ``code`` after printing ``flexarm: <label>: <message>`` on stderr."""
+
+    def __init__(self, code: int, message: str | None = None, label: str = "error"):
+        self.code, self.message, self.label = code, message, label
+
+
+@contextmanager
+def _errors(verbose: bool):
+    """Map exceptions to one line on stderr and an exit code."""
+    from ..errors import ParameterError, SimulationError
+
+    verbose = verbose or _flags().get("verbose", False)
+    try:
+        yield
+    except _Exit as exc:
+        if exc.message:
+            typer.echo(f"flexarm: {exc.label}: {_one_line(exc.message)}", err=True)
+        raise typer.Exit(exc.code) from None
+    except (ParameterError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError) as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {_one_line(exc)}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except SimulationError as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: simulation failed: {_one_line(exc)}", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
+    except KeyboardInterrupt:
+        # Ctrl-C: one line and the shell's code for SIGINT; files being written are removed
+        # (flexarm._atomic), a study resumes where it stopped
+        typer.echo("flexarm: interrupted", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except (typer.Exit, typer.Abort):
+        raise
+    except OSError as exc:  # a write that failed half-way (disk full, I/O error): exit 1
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} (nothing was left "
+                   "half-written)", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
+    except Exception as exc:
+        if verbose:
+            traceback.print_exc()
+        typer.echo(f"flexarm: error: {type(exc).__name__}: {_one_line(exc)} "
+                   "(run with -v for the traceback)", err=True)
+        raise typer.Exit(EXIT_SIM_FAILED) from None
+
+
+def _quiet(quiet: bool) -> bool:
+    return quiet or _flags().get("quiet", False)
+
+
+def _load(scenario: str, sets: list[str] | None):
+    from ..io.scenario import apply_overrides, load_scenario
+
+    s = load_scenario(scenario)
+    return apply_overrides(s, sets) if sets else s
+
+
+def _console(stderr: bool = False):
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False, soft_wrap=False)
+
+_METRIC_ROWS = (
+    ("e_p_deg", "e_p (eq. 54, free-motion tracking)", "deg"),
+    ("e_f_N", "e_f (eq. 54, force regulation)", "N"),
+    ("rmse", "RMSE = e_p + e_f (mixes units)", "deg+N"),
+    ("rmsv_V", "RMSV (eq. 55, applied voltage)", "V"),
+    ("u_max_V", "max |u|", "V"),
+    ("time_saturated_s", "time at ±u_sat", "s"),
+    ("t_contact_s", "first contact", "s"),
+    ("n_separations", "separations", ""),
+    ("force_final_N", "final force F_e(t_f)", "N"),
+    ("force_error_final_pct", "final force error", "%"),
+    ("lambda_hat_final", "final λ̂", ""),
+    ("lambda_settle_s", "λ̂ settled (|λ̂ − λ| ≤ 0.01) from", "s"),
+    ("free_tracking_error_max_deg", "max |θd − θt| before contact", "deg"),
+    ("status", "status", ""),
+)
+
+
+def _text(value: str):
+    """A table cell shown literally (no rich markup: "[deg]" is a unit, not a tag)."""
+    from rich.text import Text
+
+    return Text(value)
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.4f}" if abs(value) < 1e4 else f"{value:.4g}"
+    return str(value)
+
+
+def _is_netcdf(path: Path) -> bool:
+    return path.suffix.lower() in (".nc", ".nc4", ".netcdf")
+
+
+def _flags() -> dict:
+    """The root command's -v/-q flags (kept on the click context, not in module state)."""
+    try:  # typer ≥ 0.20 carries its own click
+        from typer._click.globals import get_current_context
+    except ImportError:  # pragma: no cover - older typer on the real click
+        from click import get_current_context
+
+    ctx = get_current_context(silent=True)
+    return (ctx.find_root().obj or {}) if ctx is not None else {}
