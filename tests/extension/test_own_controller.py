@@ -48,3 +48,11 @@ def test_registered_by_entry_point(monkeypatch):
     assert "setpoint-pd" in registry.available()
     with pytest.raises(Exception, match="valid controllers"):
         registry.controller_class("no-such-controller")
+
+
+def test_for_plant_builds_the_design_controller():
+    from flexarm.control.apidsmc import APIDSMC
+
+    plant = plant_preset("paper", contact_ratio=0.7)
+    assert APIDSMC.for_plant(plant, observer=False).nominal == plant
+    assert registry.controller_class("pd").for_plant(plant, kp=1.0, kd=0.1).kp == 1.0

@@ -336,6 +336,11 @@ class APIDSMC(Frozen, CompiledController):
         return np.zeros(NCS)
 
     @classmethod
+    def for_plant(cls, plant: PlantParams, **params) -> APIDSMC:
+        """The paper's controller designed on ``plant`` (its nominal model)."""
+        return cls(nominal=plant, **params)
+
+    @classmethod
     def paper(cls, nominal: PlantParams, **overrides) -> APIDSMC:
         """Table II through the per-degree rule (the defaults), with overrides."""
         return cls(nominal=nominal, **overrides)

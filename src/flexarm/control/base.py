@@ -52,6 +52,14 @@ class CompiledController:
     def internal_names(self) -> tuple[str, ...]:
         return tuple(i.name for i in self.internals)
 
+    @classmethod
+    def for_plant(cls, plant, **params):
+        """The controller designed for ``plant`` (the scenario's design plant: the
+        controller's model) with ``params`` overriding its defaults. Controllers with a
+        model of the plant (e.g. :class:`~flexarm.control.apidsmc.APIDSMC`) take it from
+        here; the default ignores the plant."""
+        return cls(**params)
+
     def parameter_vector(self, plant, settings) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
