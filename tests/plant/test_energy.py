@@ -45,8 +45,8 @@ from flexarm.plant.layout import (
     X_THM,
     X_THT,
 )
+from flexarm.plant.model import apply_event
 from flexarm.plant.lumped import (
-    apply_event,
     free_shape_angle,
     link_contact,
     link_outputs,

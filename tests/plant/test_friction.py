@@ -9,7 +9,8 @@ from flexarm.control.pd import PDController
 from flexarm.control.trajectory import PaperTrajectory
 from flexarm.params import SimSettings, plant_preset
 from flexarm.plant.layout import EV_STOP, MODE_SLIP, P_GC, P_K, P_N, X_DTHM
-from flexarm.plant.lumped import apply_event, link_outputs, motor_accel, plant_array
+from flexarm.plant.lumped import link_outputs, motor_accel, plant_array
+from flexarm.plant.model import apply_event
 from flexarm.sim.engine import simulate
 
 CONTROLLER = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())

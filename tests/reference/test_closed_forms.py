@@ -20,7 +20,8 @@ from flexarm.control.pd import HoldVoltage, PDController, TickRamp
 from flexarm.control.trajectory import PaperTrajectory
 from flexarm.params import InitialState, SimSettings, plant_preset
 from flexarm.plant.layout import P_KIND, P_USAT, PLANT_INTEGRATOR
-from flexarm.plant.lumped import free_shape_angle, link_contact, plant_array, rhs
+from flexarm.plant.lumped import free_shape_angle, link_contact, plant_array
+from flexarm.plant.model import rhs
 from flexarm.sim.engine import simulate
 
 METHODS = ("compiled", "python", "checking")

@@ -73,6 +73,8 @@ def test_compiled_python_and_checking_paths_share_the_model():
         a = np.zeros(6)
         b = np.zeros(6)
         rhs(x, mode, 1.0, p, a)
-        lumped.rhs(x, mode, 1.0, p, b)
+        C = lumped.consts(p, 1.0)
+        xt = tuple(x)
+        b = np.array(lumped.deriv(xt, contact, 1, C, lumped.link(xt, contact, C)))
         np.testing.assert_array_equal(a, b)
     assert SimSettings().sample_time > 0

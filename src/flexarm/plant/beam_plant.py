@@ -99,18 +99,9 @@ from .layout import (
     P_V,
     P_VE,
     PLANT_BEAM,
-    Y_CONTACT,
-    Y_DTHC,
-    Y_DTHM,
-    Y_DTHT,
-    Y_FE,
-    Y_GL,
-    Y_SLIP,
-    Y_THC,
-    Y_THM,
-    Y_THT,
 )
-from .lumped import _sign, slip_direction, stick_margin, stuck_slip
+from . import lumped as lumped_events
+from .lumped import _sign, slip_direction, stick_margin, stuck_slip, write_measurement
 
 X_THM = 0
 X_DTHM = 1
@@ -272,16 +263,8 @@ def outputs(x, mode, p, y):
         dwt += p[a_t + i] * x[X_ETA + r + i]
         gl += p[a_g + i] * x[X_ETA + i]
     l = p[P_L]
-    y[Y_THM] = x[X_THM]
-    y[Y_DTHM] = x[X_DTHM]
-    y[Y_THT] = x[X_THM] + wt / l
-    y[Y_DTHT] = x[X_DTHM] + dwt / l
-    y[Y_THC] = thc
-    y[Y_DTHC] = dthc
-    y[Y_FE] = fe
-    y[Y_GL] = gl
-    y[Y_CONTACT] = contact
-    y[Y_SLIP] = mode[MODE_SLIP]
+    write_measurement(y, x[X_THM], x[X_DTHM], x[X_THM] + wt / l, x[X_DTHM] + dwt / l, thc, dthc,
+                      fe, gl, contact, mode[MODE_SLIP])
 
 
 @njit(cache=True)
@@ -312,8 +295,7 @@ def mechanical_energy(x, mode, p):
 # one definition of the beam): the state tuple is copied into scratch arrays carried in C.
 NAME = "beam"
 KIND = PLANT_BEAM
-EVENTS = (("contact", 1e-10), ("separation", 1e-9), ("stop", 1e-10), ("breakaway", 1e-9))
-EVENT_TOL = (1e-10, 1e-9, 1e-10, 1e-9)
+EVENTS, EVENT_TOL = lumped_events.EVENTS, lumped_events.EVENT_TOL  # the common event table
 
 
 @njit(cache=True, inline="always")

@@ -9,28 +9,14 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
-from .layout import (
-    MODE_CONTACT,
-    MODE_SLIP,
-    PLANT_INTEGRATOR,
-    Y_CONTACT,
-    Y_DTHC,
-    Y_DTHM,
-    Y_DTHT,
-    Y_FE,
-    Y_GL,
-    Y_SLIP,
-    Y_THC,
-    Y_THM,
-    Y_THT,
-)
+from . import lumped
+from .layout import MODE_CONTACT, MODE_SLIP, PLANT_INTEGRATOR
 
 NAME = "integrator"
 KIND = PLANT_INTEGRATOR
 NX = 6
-EVENTS = (("contact", 1e-10), ("separation", 1e-9), ("stop", 1e-10), ("breakaway", 1e-9))
-EVENT_TOL = (1e-10, 1e-9, 1e-10, 1e-9)
-NEV = 4
+#: the common event table (none of them ever fires here)
+EVENTS, EVENT_TOL, NEV = lumped.EVENTS, lumped.EVENT_TOL, lumped.NEV
 
 
 @njit(cache=True, inline="always")
@@ -65,16 +51,8 @@ def input_jump(x, contact, slip, C, aux):
 
 @njit(cache=True, inline="always")
 def measure(x, contact, slip, C, aux, y):
-    y[Y_THM] = x[0]
-    y[Y_DTHM] = x[1]
-    y[Y_THT] = x[2]
-    y[Y_DTHT] = x[3]
-    y[Y_THC] = x[4]
-    y[Y_DTHC] = 0.0
-    y[Y_FE] = 0.0
-    y[Y_GL] = 0.0
-    y[Y_CONTACT] = contact
-    y[Y_SLIP] = slip
+    """The lumped model's measurement with no link: θ̇c, F_e and Γ_l are zero (aux)."""
+    lumped.measure(x, contact, slip, C, aux, y)
 
 
 @njit(cache=True)
@@ -87,14 +65,8 @@ def with_derived(p: np.ndarray) -> np.ndarray:
     return p
 
 
-def initial_state(p: np.ndarray, initial) -> np.ndarray:
-    x = np.zeros(NX)
-    x[0] = initial.motor_angle
-    return x
-
-
-def state_size(p: np.ndarray) -> int:
-    return NX
+#: the lumped layout's six slots (the link slots stay as given: nothing moves them)
+initial_state, state_size = lumped.initial_state, lumped.state_size
 
 
 def state_names(p: np.ndarray) -> tuple[str, ...]:

@@ -86,43 +86,49 @@ Y_THM, Y_DTHM, Y_THT, Y_DTHT, Y_THC, Y_DTHC, Y_FE, Y_GL, Y_CONTACT, Y_SLIP = ran
 NY = 10
 
 
+#: the slots every link model shares: (slot, PlantParams section, field[, codes of a choice])
+COMMON_SLOTS = (
+    (P_J, "motor", "inertia"),
+    (P_V, "motor", "viscous_friction"),
+    (P_N, "motor", "gear_ratio"),
+    (P_K, "motor", "torque_constant"),
+    (P_USAT, "motor", "saturation_voltage"),
+    (P_GC, "friction", "coulomb_torque"),
+    (P_STICK_LAW, "friction", "law", {"karnopp": 0.0, "eq19": 1.0}),
+    (P_L, "link", "length"),
+    (P_M, "link", "tip_mass"),
+    (P_C, "link", "stiffness"),
+    (P_TAU, "link", "damping_time"),  # derived from the damping ratio: written, never read
+    (P_KE, "environment", "stiffness"),
+    (P_VE, "environment", "damping"),
+    (P_THE, "environment", "surface_angle"),
+    (P_LAM, "environment", "contact_ratio"),
+    (P_BILATERAL, "environment", "contact_law", {"unilateral": 0.0, "bilateral": 1.0}),
+)
+_DERIVED_FIELDS = {"damping_time"}
+
+
 def fill_common_slots(p, plant) -> None:
-    """Write the slots every link model shares (motor, friction, link, environment) into p.
+    """Write the slots every link model shares (:data:`COMMON_SLOTS`) into p.
 
     ``plant`` is a validated :class:`~flexarm.params.PlantParams`; the kind slot and the
     model's own slots are the caller's.
     """
-    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
-    p[P_J] = mo.inertia
-    p[P_V] = mo.viscous_friction
-    p[P_N] = mo.gear_ratio
-    p[P_K] = mo.torque_constant
-    p[P_USAT] = mo.saturation_voltage
-    p[P_GC] = fr.coulomb_torque
-    p[P_STICK_LAW] = 1.0 if fr.law == "eq19" else 0.0
-    p[P_L] = li.length
-    p[P_M] = li.tip_mass
-    p[P_C] = li.stiffness
-    p[P_TAU] = li.damping_time
-    p[P_KE] = en.stiffness
-    p[P_VE] = en.damping
-    p[P_THE] = en.surface_angle
-    p[P_LAM] = en.contact_ratio
-    p[P_BILATERAL] = 1.0 if en.contact_law == "bilateral" else 0.0
+    for slot, section, name, *codes in COMMON_SLOTS:
+        value = getattr(getattr(plant, section), name)
+        p[slot] = codes[0][value] if codes else value
 
 
 def read_common_slots(p, plant):
     """The inverse of :func:`fill_common_slots`: ``plant`` (a PlantParams) with its motor,
-    friction, link and environment fields replaced by the values in p (validated again)."""
-    mo, fr, li, en = plant.motor, plant.friction, plant.link, plant.environment
-    return plant.replace(
-        motor=dict(mo.model_dump(), inertia=float(p[P_J]), viscous_friction=float(p[P_V]),
-                   gear_ratio=float(p[P_N]), torque_constant=float(p[P_K]),
-                   saturation_voltage=float(p[P_USAT])),
-        friction=dict(fr.model_dump(), coulomb_torque=float(p[P_GC]),
-                      law="eq19" if p[P_STICK_LAW] == 1.0 else "karnopp"),
-        link=dict(li.model_dump(), length=float(p[P_L]), tip_mass=float(p[P_M]),
-                  stiffness=float(p[P_C])),  # τ is derived from the damping ratio: kept
-        environment=dict(en.model_dump(), stiffness=float(p[P_KE]), damping=float(p[P_VE]),
-                         surface_angle=float(p[P_THE]), contact_ratio=float(p[P_LAM]),
-                         contact_law="bilateral" if p[P_BILATERAL] == 1.0 else "unilateral"))
+    friction, link and environment fields replaced by the values in p (validated again;
+    derived fields such as τ are kept)."""
+    sections: dict = {}
+    for slot, section, name, *codes in COMMON_SLOTS:
+        if name in _DERIVED_FIELDS:
+            continue
+        value = float(p[slot])
+        if codes:
+            value = {code: choice for choice, code in codes[0].items()}[value]
+        sections.setdefault(section, getattr(plant, section).model_dump())[name] = value
+    return plant.replace(**sections)

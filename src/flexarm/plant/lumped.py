@@ -17,10 +17,11 @@ hook                what
 ``measure``         the measurement vector y (``layout.Y_*``)
 ==================  =========================================================================
 
-The array-form functions below (:func:`rhs`, :func:`event_values`, :func:`apply_event`,
-:func:`link_outputs`, :func:`motor_accel`, :func:`link_contact`) call these same hooks:
-the fast loop, the generic loop, the Python loop, the batch, the checking path and Block
-III's fictitious arm all run one definition.
+The array-form functions below (:func:`link_outputs`, :func:`motor_accel`,
+:func:`link_contact`) and those of :mod:`flexarm.sim.advance` (``rhs``, ``event_values``,
+``apply_event``, for any model; :mod:`flexarm.plant.model` routes to them) call these
+same hooks: the kernel, the Python loop, the batch, the checking path and Block III's
+fictitious arm all run one definition.
 
 State ``x`` (see :mod:`flexarm.plant.layout`)
 
@@ -315,18 +316,24 @@ def input_jump(x, contact, slip, C, aux):
 
 
 @njit(cache=True, inline="always")
-def measure(x, contact, slip, C, aux, y):
-    """Hook: the true plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip)."""
-    y[Y_THM] = x[0]
-    y[Y_DTHM] = x[1]
-    y[Y_THT] = x[2]
-    y[Y_DTHT] = x[3]
-    y[Y_THC] = x[4]
-    y[Y_DTHC] = aux[1]
-    y[Y_FE] = aux[2]
-    y[Y_GL] = aux[3]
+def write_measurement(y, thm, dthm, tht, dtht, thc, dthc, fe, gl, contact, slip):
+    """The measurement vector y (layout ``Y_*``), for every link model."""
+    y[Y_THM] = thm
+    y[Y_DTHM] = dthm
+    y[Y_THT] = tht
+    y[Y_DTHT] = dtht
+    y[Y_THC] = thc
+    y[Y_DTHC] = dthc
+    y[Y_FE] = fe
+    y[Y_GL] = gl
     y[Y_CONTACT] = contact
     y[Y_SLIP] = slip
+
+
+@njit(cache=True, inline="always")
+def measure(x, contact, slip, C, aux, y):
+    """Hook: the true plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip)."""
+    write_measurement(y, x[0], x[1], x[2], x[3], x[4], aux[1], aux[2], aux[3], contact, slip)
 
 
 @njit(cache=True)
@@ -387,36 +394,6 @@ def slip_direction(u, gl, p):
 def stick_margin(u, gl, p):
     """:func:`stick_margin_c` for input u and plant vector p [N·m]."""
     return stick_margin_c(p[P_K] * p[P_N] * u, gl, p[P_STICK_LAW])
-
-
-@njit(cache=True)
-def rhs(x, mode, u, p, dx):
-    """ẋ = f(x, mode, u) written into ``dx`` (array form of :func:`deriv`)."""
-    C = consts(p, u)
-    xt = _tuple(x)
-    d = deriv(xt, mode[MODE_CONTACT], mode[MODE_SLIP], C, link(xt, mode[MODE_CONTACT], C))
-    for i in range(NX):
-        dx[i] = d[i]
-
-
-@njit(cache=True)
-def event_values(x, mode, u, p, g):
-    """The event functions of :func:`events` into ``g`` (array form)."""
-    C = consts(p, u)
-    xt = _tuple(x)
-    e = events(xt, mode[MODE_CONTACT], mode[MODE_SLIP], C, link(xt, mode[MODE_CONTACT], C))
-    for i in range(NEV):
-        g[i] = e[i]
-
-
-@njit(cache=True)
-def apply_event(ev, x, mode, u, p):
-    """Switch the mode at event ``ev`` (array form of :func:`reset`)."""
-    xn, contact, slip = reset(ev, _tuple(x), mode[MODE_CONTACT], mode[MODE_SLIP], consts(p, u))
-    for i in range(NX):
-        x[i] = xn[i]
-    mode[MODE_CONTACT] = contact
-    mode[MODE_SLIP] = slip
 
 
 @njit(cache=True)

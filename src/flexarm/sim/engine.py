@@ -25,32 +25,7 @@ from ..plant.model import compiled as compiled_plant
 from ..plant.model import fastest_rate, initial_state, model_of, with_derived
 from ..plant.model import plant_vector as plant_vector_of
 from .codegen import loop_module
-from .kernel import (
-    I_CONTACT,
-    I_EV_LOST,
-    I_LAST,
-    I_NEV,
-    I_SLIP,
-    I_STATUS,
-    I_TICK,
-    LS_THM_PREV,
-    NINFO,
-    NLS,
-    NSIG,
-    NSP,
-    SIGNALS,
-    SP_DELAY,
-    SP_DIFF_VELOCITY,
-    SP_ENCODER,
-    SP_GL_OFFSET,
-    STATUS_COMPLETED,
-    STATUS_DIVERGED,
-    STATUS_FAILED,
-    TICK_DIVERGED,
-    TICK_LAST,
-    sense,
-    tick_apply,
-)
+from . import kernel as K
 from .online_metrics import (
     M_FD,
     M_LAM,
@@ -154,12 +129,12 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     T = settings.sample_time
     names = tuple(controller.internal_names) if compiled else tuple(
         getattr(controller, "internal_names", ()))
-    sig = np.zeros((NSIG, n + 1))  # signal-major: each signal a contiguous row
+    sig = np.zeros((K.NSIG, n + 1))  # signal-major: each signal a contiguous row
     internals = np.zeros((max(1, len(names)), n + 1))
     ev_t = np.zeros(MAX_EVENTS)
     ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
     ev_x = np.zeros(MAX_EVENTS * x0.shape[0])
-    info = np.zeros(NINFO, dtype=np.int64)
+    info = np.zeros(K.NINFO, dtype=np.int64)
     x_end = np.zeros(x0.shape[0])
     sp, gl_noise = sensor_vectors(sensors, n)
     mc = metric_config(plant, p, controller, names, settings, metric_windows)
@@ -191,11 +166,11 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
 
 def sensor_vectors(sensors: SensorParams, n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's sensor vector and the Γ_l noise sequence (numpy Generator, seeded)."""
-    sp = np.zeros(NSP)
-    sp[SP_ENCODER] = sensors.encoder_resolution
-    sp[SP_DIFF_VELOCITY] = 1.0 if sensors.velocity == "difference" else 0.0
-    sp[SP_GL_OFFSET] = sensors.torque_offset
-    sp[SP_DELAY] = 1.0 if sensors.computation_delay else 0.0
+    sp = np.zeros(K.NSP)
+    sp[K.SP_ENCODER] = sensors.encoder_resolution
+    sp[K.SP_DIFF_VELOCITY] = 1.0 if sensors.velocity == "difference" else 0.0
+    sp[K.SP_GL_OFFSET] = sensors.torque_offset
+    sp[K.SP_DELAY] = 1.0 if sensors.computation_delay else 0.0
     if sensors.torque_noise_std > 0.0:
         rng = np.random.default_rng(np.random.SeedSequence(sensors.seed))
         noise = rng.normal(0.0, sensors.torque_noise_std, n_ticks + 1)
@@ -231,24 +206,24 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     y = np.zeros(NY)
     ym = np.zeros(NY)
     n_ev = np.zeros(2, dtype=np.int64)
-    ls = np.zeros(NLS)
-    status, last = STATUS_COMPLETED, n
+    ls = np.zeros(K.NLS)
+    status, last = K.STATUS_COMPLETED, n
     row = np.zeros(internals.shape[0])
     metrics_reset(ma)
     for k in range(n + 1):
         plant.outputs(x, mode, p, y)
-        sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
-        ls[LS_THM_PREV] = ym[Y_THM]
+        K.sense(y, ym, sp, gl_noise, k, ls[K.LS_THM_PREV], T)
+        ls[K.LS_THM_PREV] = ym[Y_THM]
         u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
             row[: len(names)] = np.asarray(stepper.internals)[: len(names)]
             internals[:, k] = row
-        code, u, ua = tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
+        code, u, ua = K.tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
                                  sig, row, mc, ma)
-        if code == TICK_DIVERGED:
-            status, last = STATUS_DIVERGED, k - 1
+        if code == K.TICK_DIVERGED:
+            status, last = K.STATUS_DIVERGED, k - 1
             break
-        if code == TICK_LAST:
+        if code == K.TICK_LAST:
             break
         n0 = n_ev[0]
         if plant.update_mode_for_input(x, mode, ua, p):
@@ -257,24 +232,24 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
                         settings.max_events_per_tick)
         metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
         if rc:
-            status, last = STATUS_FAILED, k
+            status, last = K.STATUS_FAILED, k
             break
     info[:] = (status, last, n_ev[0], n_ev[1], mode[MODE_CONTACT], mode[MODE_SLIP],
-               last + 1 if status != STATUS_COMPLETED else n)
+               last + 1 if status != K.STATUS_COMPLETED else n)
     x_end[:] = x
 
 
 def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant, settings,
                  controller, method, nsub, raise_on_failure, sensors, ma, p):
-    status = Status.from_code(info[I_STATUS]).value
-    last = int(info[I_LAST])
+    status = Status.from_code(info[K.I_STATUS]).value
+    last = int(info[K.I_LAST])
     rows = slice(0, last + 1)
     # the logs are signal-major: every signal is a contiguous row of the kernel's array
     sig_t = sig[:, rows]
     int_t = internals[:, rows]
-    signals = {name: sig_t[j] for j, (name, _, _) in enumerate(SIGNALS)}
+    signals = {name: sig_t[j] for j, (name, _, _) in enumerate(K.SIGNALS)}
     internal = {name: int_t[j] for j, name in enumerate(names)}
-    n_ev = int(info[I_NEV])
+    n_ev = int(info[K.I_NEV])
     nx = x_end.size
     events = tuple(Event(float(ev_t[i]), EVENT_NAMES[int(ev_code[i])],
                          ev_x[i * nx:(i + 1) * nx].copy()) for i in range(n_ev))
@@ -282,9 +257,9 @@ def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
         message = (f"completed {settings.duration:g} s ({settings.n_ticks} samples, "
                    f"{nsub} RK4 sub-steps each), {n_ev} events")
     else:
-        t_fail = int(info[I_TICK]) * settings.sample_time
-        mode = ("contact" if info[I_CONTACT] else "free") + ", " + {
-            0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[I_SLIP])]
+        t_fail = int(info[K.I_TICK]) * settings.sample_time
+        mode = ("contact" if info[K.I_CONTACT] else "free") + ", " + {
+            0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[K.I_SLIP])]
         values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
             model_of(p).state_names(p), x_end, strict=False))
         if status == Status.DIVERGED:
@@ -299,7 +274,7 @@ def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
     result = SimulationResult(signals=signals, internals=internal, events=events, status=status,
                               message=message, plant=plant, settings=settings,
                               controller=controller, method=method, substeps=nsub,
-                              final_state=x_end.copy(), events_lost=int(info[I_EV_LOST]),
+                              final_state=x_end.copy(), events_lost=int(info[K.I_EV_LOST]),
                               sensors=sensors, kernel_metrics=ma.copy(),
                               internal_units=_internal_units(controller, names))
     if raise_on_failure:

@@ -16,10 +16,8 @@ from .._jit import njit
 from ..plant.layout import (
     P_USAT,
     Y_CONTACT,
-    Y_DTHC,
     Y_DTHM,
     Y_DTHT,
-    Y_FE,
     Y_GL,
     Y_SLIP,
     Y_THC,
@@ -48,6 +46,8 @@ SIGNALS = (
 NSIG = len(SIGNALS)
 (S_T, S_THM, S_DTHM, S_THT, S_DTHT, S_THC, S_DTHC, S_FE, S_GL, S_U, S_UA, S_CONTACT,
  S_SLIP) = range(NSIG)
+# rows 1..8 are y[0..7] in order (log_row copies them in a loop)
+assert (S_GL - S_THM, Y_GL - Y_THM, S_THM - Y_THM) == (Y_CONTACT - 1, Y_CONTACT - 1, 1)
 
 #: the kernel's status codes (:class:`flexarm.sim.status.Status`)
 STATUS_COMPLETED, STATUS_DIVERGED, STATUS_FAILED = COMPLETED_CODE, DIVERGED_CODE, FAILED_CODE
@@ -59,16 +59,11 @@ NINFO = 7
 
 @njit(cache=True, inline="always")
 def log_row(sig, k, t, y, u, ua):
-    """Sample k into column k of the signal-major log ``sig``."""
+    """Sample k into column k of the signal-major log ``sig``: time, the measured signals
+    θm … Γ_l (rows 1–8, in y's order), u, applied u, contact, slip."""
     sig[S_T, k] = t
-    sig[S_THM, k] = y[Y_THM]
-    sig[S_DTHM, k] = y[Y_DTHM]
-    sig[S_THT, k] = y[Y_THT]
-    sig[S_DTHT, k] = y[Y_DTHT]
-    sig[S_THC, k] = y[Y_THC]
-    sig[S_DTHC, k] = y[Y_DTHC]
-    sig[S_FE, k] = y[Y_FE]
-    sig[S_GL, k] = y[Y_GL]
+    for i in range(Y_CONTACT):
+        sig[S_THM + i, k] = y[i]
     sig[S_U, k] = u
     sig[S_UA, k] = ua
     sig[S_CONTACT, k] = y[Y_CONTACT]
