@@ -117,25 +117,16 @@ def _sat(v):
     return min(max(v, -1.0), 1.0)
 
 
-@njit(cache=True)
-def apidsmc_step(k, t, y, cp, cs, out):
-    """One sample of Blocks III → II → IV; returns the commanded voltage."""
-    T = cp[C_T]
-    pn = cp[:NP]
-    thm = y[Y_THM]
+@njit(cache=True, inline="always")
+def block3_estimation(k, thm, gl_meas, T, pn, cp, cs):
+    """Block III: the fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24).
+
+    Its state: the fictitious-arm slice ``cs[S_F:S_F + NF]``, λ̂ (S_LAM), θm(t_{k−1})
+    (S_THM_PREV) and the cache at one λ̂ (S_W…). Returns (ok, λ̂, θ̇c^f, F̂e, Γ_l^f); ok is
+    False when the fictitious arm chatters (more switches in a sample than allowed).
+    """
     f = cs[S_F:S_F + NF]
-    if cs[S_STARTED] == 0.0:  # the fictitious arm starts at rest on the measured motor angle
-        cs[S_STARTED] = 1.0
-        cs[S_THM_PREV] = thm
-        f[F_THT] = thm
-        f[F_DTHT] = 0.0
-        f[F_THC] = thm
-        cs[S_KP] = cp[C_KP0]
-        cs[S_KI] = cp[C_KI0]
-        cs[S_KD] = cp[C_KD0]
-        cs[S_LAM] = cp[C_LAM0]
     lam = cs[S_LAM]
-    # ---- Block III: fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24)
     if cs[S_C_LAM] != lam:  # λ̂ moved: M⁻¹ and the sub-step count at the new λ̂
         i11, i12, i21, i22 = fict_matrix_inverse(pn, lam)
         cs[S_C_MI] = i11
@@ -147,34 +138,50 @@ def apidsmc_step(k, t, y, cp, cs, out):
     mi = (cs[S_C_MI], cs[S_C_MI + 1], cs[S_C_MI + 2], cs[S_C_MI + 3])
     C3 = fict_consts(pn, lam, mi)
     if k > 0 and fict_advance(f, cs[S_THM_PREV], thm, T, C3, int(cs[S_C_NSUB])) < 0:
-        return np.nan  # the fictitious arm chatters: fail the run (status diverged)
+        return False, lam, 0.0, 0.0, 0.0
     dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
     ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, C3)
     if f[F_CONTACT] > 0.5:
-        lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, y[Y_GL], cp[C_LMIN], cp[C_LMAX])
+        lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, gl_meas, cp[C_LMIN], cp[C_LMAX])
         cs[S_LAM] = lam
     cs[S_THM_PREV] = thm
-    force = fe_f if cp[C_FMODE] == F_ESTIMATE else y[Y_FE]
-    # ---- Block II: target impedance (20) with k_p of (23)
-    l = pn[P_L]
-    kp = target_stiffness(cp[C_FD], pn[P_KE], lam, l, cp[C_THD], pn[P_THE])
+    return True, lam, dthc_f, fe_f, gl_f
+
+
+@njit(cache=True, inline="always")
+def block2_impedance(t, force, lam, pn, cp, cs):
+    """Block II: the target impedance (eq. 20) with k_p of eq. (23) turns θd(t) and the
+    force into the reference θr = θd − ε. Its state: ε, ε̇ (S_EPS, S_DEPS), advanced here
+    for the next sample. Returns (θd, θr, θ̇r, θ̈r, k_p)."""
+    kp = target_stiffness(cp[C_FD], pn[P_KE], lam, pn[P_L], cp[C_THD], pn[P_THE])
     thd, dthd, ddthd = trajectory(cp[C_TRAJ:C_TRAJ + NTRAJ], t)
     eps = cs[S_EPS]
     deps = cs[S_DEPS]
     ddeps = impedance_accel(eps, deps, force, kp, cp[C_KDR], cp[C_KMR])
-    thr = thd - eps
-    dthr = dthd - deps
-    ddthr = ddthd - ddeps
-    # ---- Block IV: APIDSMC (+ DO)
-    if cp[C_YMODE] == Y_MOTOR:
-        yc = thm
-        dyc = y[Y_DTHM]
-    elif f[F_CONTACT] > 0.5:
-        yc = f[F_THC]
-        dyc = dthc_f
-    else:
-        yc = f[F_THT]
-        dyc = f[F_DTHT]
+    cs[S_EPS], cs[S_DEPS] = impedance_advance(eps, deps, force, kp, cp[C_KDR], cp[C_KMR],
+                                              cp[C_T], 1)
+    return thd, thd - eps, dthd - deps, ddthd - ddeps, kp
+
+
+@njit(cache=True, inline="always")
+def observer_estimate(sigma, cp, cs):
+    """The disturbance observer's estimate ê = d̂ + (∂p/∂σ)σ (eq. 38); 0 when it is off."""
+    return cs[S_DHAT] + cp[C_DPDS] * sigma if cp[C_USE_DO] != 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs):
+    """d̂ for the next sample, eq. (45) by forward Euler, with the applied voltage."""
+    if cp[C_USE_DO] != 0.0:
+        cs[S_DHAT] += T * (-cp[C_DPDS] * (a * dyc + b * ua + z - ddther + e_hat))
+
+
+@njit(cache=True, inline="always")
+def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
+    """Block IV: the adaptive PID sliding-mode law (eqs. 27, 35, 36, 39) with the observer
+    (eqs. 38, 43, 45). Its state: E (S_E), K_P, K_I, K_D, and the observer's d̂.
+    Returns (u, e, E, σ, u_PID, u_s, u_n, ê)."""
+    l = pn[P_L]
     n = pn[P_N]
     inertia = pn[P_J] * n * n + pn[P_M] * l * l
     a = -pn[P_V] * n * n / inertia
@@ -198,15 +205,13 @@ def apidsmc_step(k, t, y, cp, cs, out):
     else:
         ff = 0.0
     u_s = -(a * dyc + z + ff + cp[C_KS] * sigma + cp[C_KST] * _sat(sigma / cp[C_PHI])) / b
-    use_do = cp[C_USE_DO] != 0.0
-    e_hat = cs[S_DHAT] + cp[C_DPDS] * sigma if use_do else 0.0
+    e_hat = observer_estimate(sigma, cp, cs)
     u_n = -e_hat / b
     u = u_pid + u_s + u_n
     usat = pn[P_USAT]
     ua = min(max(u, -usat), usat)
     # ---- updates for the next sample (forward Euler)
-    if use_do:
-        cs[S_DHAT] += T * (-cp[C_DPDS] * (a * dyc + b * ua + z - ddther + e_hat))
+    observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs)
     KP -= T * cp[C_ETA1] * sigma * e
     KI -= T * cp[C_ETA2] * sigma * E
     KD -= T * cp[C_ETA3] * sigma * de
@@ -219,31 +224,59 @@ def apidsmc_step(k, t, y, cp, cs, out):
     cs[S_KI] = KI
     cs[S_KD] = KD
     cs[S_E] = E + T * e
-    cs[S_EPS], cs[S_DEPS] = impedance_advance(eps, deps, force, kp, cp[C_KDR], cp[C_KMR], T, 1)
-    # ---- internals
-    out[0] = thd
-    out[1] = thr
-    out[2] = dthr
-    out[3] = yc
-    out[4] = e
-    out[5] = E
-    out[6] = sigma
-    out[7] = cs[S_KP]
-    out[8] = cs[S_KI]
-    out[9] = cs[S_KD]
-    out[10] = cs[S_DHAT]
-    out[11] = e_hat
-    out[12] = u_pid
-    out[13] = u_s
-    out[14] = u_n
-    out[15] = lam
-    out[16] = force
-    out[17] = kp
-    out[18] = f[F_THT]
-    out[19] = f[F_THC]
-    out[20] = f[F_CONTACT]
-    out[21] = gl_f
+    return u, e, E, sigma, u_pid, u_s, u_n, e_hat
+
+
+@njit(cache=True)
+def apidsmc_step(k, t, y, cp, cs, out):
+    """One sample of Blocks III → II → IV (+ observer); returns the commanded voltage.
+
+    Each block is its own compiled piece with its own state slots (above): a controller
+    that keeps some blocks and replaces others composes them the same way.
+    """
+    T = cp[C_T]
+    pn = cp[:NP]
+    thm = y[Y_THM]
+    f = cs[S_F:S_F + NF]
+    if cs[S_STARTED] == 0.0:  # the fictitious arm starts at rest on the measured motor angle
+        cs[S_STARTED] = 1.0
+        cs[S_THM_PREV] = thm
+        f[F_THT] = thm
+        f[F_DTHT] = 0.0
+        f[F_THC] = thm
+        cs[S_KP] = cp[C_KP0]
+        cs[S_KI] = cp[C_KI0]
+        cs[S_KD] = cp[C_KD0]
+        cs[S_LAM] = cp[C_LAM0]
+    ok, lam, dthc_f, fe_f, gl_f = block3_estimation(k, thm, y[Y_GL], T, pn, cp, cs)
+    if not ok:
+        return np.nan  # the fictitious arm chatters: fail the run (status diverged)
+    force = fe_f if cp[C_FMODE] == F_ESTIMATE else y[Y_FE]
+    thd, thr, dthr, ddthr, kp = block2_impedance(t, force, lam, pn, cp, cs)
+    if cp[C_YMODE] == Y_MOTOR:
+        yc = thm
+        dyc = y[Y_DTHM]
+    elif f[F_CONTACT] > 0.5:
+        yc = f[F_THC]
+        dyc = dthc_f
+    else:
+        yc = f[F_THT]
+        dyc = f[F_DTHT]
+    u, e, E, sigma, u_pid, u_s, u_n, e_hat = block4_position(yc, dyc, thr, dthr, ddthr, force,
+                                                             lam, T, pn, cp, cs)
+    write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
+                    force, kp, f, gl_f)
     return u
+
+
+@njit(cache=True, inline="always")
+def write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
+                    force, kp, f, gl_f):
+    """The logged internals (:data:`INTERNALS`, in order)."""
+    values = (thd, thr, dthr, yc, e, E, sigma, cs[S_KP], cs[S_KI], cs[S_KD], cs[S_DHAT],
+              e_hat, u_pid, u_s, u_n, lam, force, kp, f[F_THT], f[F_THC], f[F_CONTACT], gl_f)
+    for i in range(len(values)):
+        out[i] = values[i]
 
 
 _PAPER = preset_table("paper")
