@@ -16,6 +16,11 @@ than the checking path (ratios measured in the same process, so machine load can
 
     python benchmarks/bench_engine.py [--runs N]
 
+``--baseline-src DIR`` also times the paper-08 loop of another flexarm source tree (e.g.
+``git worktree add /tmp/old <commit>`` then ``--baseline-src /tmp/old/src``) in a
+subprocess started by this run, interleaved with this tree's, and prints both per-run
+times and their ratio (target: this tree's paper-08 run ≤ 4 ms and no slower than before).
+
 This is a plain script: it prints, it never fails a test suite on wall-clock time.
 """
 
@@ -59,11 +64,57 @@ def _time_case(label, plant, controller, settings, runs):
     return t_compiled, ratio
 
 
+_PAPER08_TIMER = """
+import statistics, sys, time
+from flexarm.io.scenario import load_scenario
+from flexarm.sim.engine import simulate
+s = load_scenario("paper-08")
+simulate(s.plant, s.controller, s.sim)
+times = []
+for _ in range(int(sys.argv[1])):
+    t0 = time.perf_counter()
+    simulate(s.plant, s.controller, s.sim)
+    times.append(time.perf_counter() - t0)
+print(statistics.median(times))
+"""
+
+
+def _paper08_time(src: str | None, runs: int) -> float:
+    """Median seconds per paper-08 10-s run of the flexarm in ``src`` (None: this one)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run([sys.executable, "-c", _PAPER08_TIMER, str(runs)], env=env,
+                         capture_output=True, text=True, check=True).stdout
+    return float(out.split()[-1])
+
+
+def compare_with_baseline(src: str, runs: int, rounds: int = 3) -> None:
+    """This tree's paper-08 time per run beside the baseline tree's, interleaved."""
+    ours, theirs = [], []
+    for _ in range(rounds):
+        theirs.append(_paper08_time(src, runs))
+        ours.append(_paper08_time(None, runs))
+    t_ours, t_base = min(ours), min(theirs)
+    print(f"paper-08 per 10-s run: this tree {t_ours * 1e3:.3f} ms, baseline {src} "
+          f"{t_base * 1e3:.3f} ms (best of {rounds} interleaved medians of {runs}); "
+          f"ratio baseline/this {t_base / t_ours:.2f}x; target <= 4 ms: "
+          f"{'MET' if t_ours <= 4e-3 else 'NOT MET'}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=30, help="timed compiled runs (≥ 20)")
+    ap.add_argument("--baseline-src", default=None, metavar="DIR",
+                    help="another flexarm source tree to time paper-08 against")
     args = ap.parse_args()
     runs = max(20, args.runs)
+    if args.baseline_src:
+        compare_with_baseline(args.baseline_src, runs)
 
     plant = plant_preset("paper", contact_ratio=0.8)
     settings = SimSettings(duration=10.0)

@@ -369,6 +369,19 @@ class APIDSMC(Frozen, CompiledController):
         return np.zeros(NCS)
 
     @classmethod
+    def preset_defaults(cls, preset: str) -> dict:
+        """Table II through the preset's unit rule (for ``table1_si`` the per-degree rule is
+        not applied, so F_d = 20/g N etc.)."""
+        t = preset_table(preset)
+        return {
+            "desired_force": t["F_d"], "impedance_angle": t["theta_d"],
+            "k0": t["k0"], "k1": t["k1"], "KP0": t["KP0"], "KI0": t["KI0"], "KD0": t["KD0"],
+            "eta1": t["eta1"], "eta2": t["eta2"], "eta3": t["eta3"],
+            "k_s": t["k_s"], "k_st": t["k_st"], "boundary_layer": t["phi"],
+            "observer_gain": t["dp_dsigma"], "learning_rate": t["alpha"] / 1e-3,
+        }
+
+    @classmethod
     def for_plant(cls, plant: PlantParams, **params) -> APIDSMC:
         """The paper's controller designed on ``plant`` (its nominal model)."""
         return cls(nominal=plant, **params)

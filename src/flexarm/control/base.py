@@ -60,6 +60,12 @@ class CompiledController:
         here; the default ignores the plant."""
         return cls(**params)
 
+    @classmethod
+    def preset_defaults(cls, preset: str) -> dict:
+        """Defaults that follow a scenario's parameter preset (``paper``, ``table1_si``);
+        a scenario file's ``[controller]`` table is merged over them."""
+        return {}
+
     def parameter_vector(self, plant, settings) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 

@@ -41,6 +41,16 @@ def available() -> dict[str, str]:
     return found
 
 
+def name_of(cls) -> str:
+    """The registered name of a controller class (the first, if it has several)."""
+    target = f"{cls.__module__}:{cls.__qualname__}"
+    for name, where in available().items():
+        if where == target:
+            return name
+    raise ParameterError(f"controller class {target} is not registered: add it to the "
+                         f"entry-point group {GROUP!r} to use it in scenario files")
+
+
 def controller_class(name: str):
     """The controller class registered as ``name``."""
     if name in BUILTIN:

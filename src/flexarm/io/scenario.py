@@ -17,7 +17,8 @@ A scenario file is *sparse*: it names a preset and overrides what differs from i
     [nominal.motor]                  # the controller's model is the plant above except what
     viscous_friction = 0.06          # [nominal] states: a mismatch on purpose (flexarm.io.design)
 
-    [controller]                     # any field of flexarm.control.apidsmc.APIDSMC except nominal
+    [controller]                     # kind: a registered controller (default "apidsmc"); then
+    kind = "apidsmc"                 # its fields (APIDSMC: any field except nominal)
     observer = true
     desired_force = 20.0
 
@@ -68,6 +69,7 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from .._validation import _HINTS, Frozen
 from ..control.apidsmc import APIDSMC
+from ..control.registry import controller_class, name_of
 from ..errors import ParameterError
 from ..params import (
     DEG_PER_RAD,
@@ -75,7 +77,6 @@ from ..params import (
     PlantParams,
     SimSettings,
     plant_preset,
-    preset_table,
 )
 from .design import drop_unread, expand_design, mismatch, unread_problems
 
@@ -124,7 +125,8 @@ class Scenario(Frozen):
     description: str = Field("", description="one line saying what the run is")
     preset: Literal["paper", "table1_si"] = Field("paper", description="defaults taken from")
     plant: PlantParams = Field(description="the true plant (Block I)")
-    controller: APIDSMC = Field(description="APIDSMC + DO; controller.nominal is its plant model")
+    controller: Any = Field(description="a compiled controller (by default the paper's APIDSMC "
+                            "+ DO); [controller] kind names it (flexarm.control.registry)")
     sim: SimSettings = Field(default_factory=SimSettings, description="sampling and integration")
     metrics: MetricWindows = Field(default_factory=MetricWindows, description="eq. (54) windows")
 
@@ -137,8 +139,14 @@ class Scenario(Frozen):
 
     @property
     def nominal(self) -> PlantParams:
-        """The plant model the controller and the fictitious arm believe in."""
-        return self.controller.nominal
+        """The plant model the controller (and Block III's fictitious arm) believes in; a
+        controller without a model of its own is designed on the plant itself."""
+        return getattr(self.controller, "nominal", self.plant)
+
+    @property
+    def controller_kind(self) -> str:
+        """The controller's registered name (``[controller] kind``)."""
+        return name_of(type(self.controller))
 
 
 #: top-level tables of a scenario file and the parameter class each one fills
@@ -223,19 +231,51 @@ def _range_text(info, name: str, scale: float = 1.0) -> str:
     return f"expected {type_name}" if type_name else ""
 
 
+# --------------------------------------------------------------------------- controllers
+#: the controller of a scenario whose [controller] table names no kind
+DEFAULT_CONTROLLER = "apidsmc"
+
+
+def _controller_cls(table: dict):
+    """The controller class a ``[controller]`` table names (``kind``, default apidsmc)."""
+    from ..control.base import CompiledController
+
+    kind = table.get("kind", DEFAULT_CONTROLLER)
+    if not isinstance(kind, str):
+        raise ParameterError(f"controller.kind = {kind!r}: a controller name, e.g. 'apidsmc'")
+    cls = controller_class(kind)
+    if not (isinstance(cls, type) and issubclass(cls, CompiledController)):
+        raise ParameterError(f"controller.kind = {kind!r}: {cls!r} is not a compiled "
+                             "controller (flexarm.control.base.CompiledController)")
+    return cls
+
+
+def _has_model(cls) -> bool:
+    """Whether the controller class carries a plant model of its own (a ``nominal`` field)."""
+    return issubclass(cls, BaseModel) and "nominal" in cls.model_fields
+
+
+def _build_controller(cls, table, design: dict, errors: list[dict]):
+    """The controller object of a resolved ``[controller]`` table (None on errors)."""
+    if issubclass(cls, BaseModel):
+        return _validate_tree(cls, table, ("controller",), errors)
+    try:  # a plain class: its for_plant takes the design plant and the table's keys
+        return cls.for_plant(PlantParams(**design), **table)
+    except (TypeError, ValueError) as exc:
+        errors.append({"loc": ("controller",), "msg": f"{cls.__name__}: {exc}",
+                       "input": table, "type": "value_error"})
+        return None
+
+
+def _controller_table(controller) -> dict:
+    """The controller's fields as a scenario table, ``kind`` first (its model omitted)."""
+    body = (_model_table(controller) if isinstance(controller, BaseModel)
+            else {k: v for k, v in vars(controller).items() if not k.startswith("_")})
+    body.pop("nominal", None)
+    return {"kind": name_of(type(controller)), **body}
+
+
 # --------------------------------------------------------------------------- resolution
-def _controller_defaults(preset: str) -> dict[str, Any]:
-    """APIDSMC fields that follow the preset (Table II through the preset's unit rule)."""
-    t = preset_table(preset)
-    return {
-        "desired_force": t["F_d"], "impedance_angle": t["theta_d"],
-        "k0": t["k0"], "k1": t["k1"], "KP0": t["KP0"], "KI0": t["KI0"], "KD0": t["KD0"],
-        "eta1": t["eta1"], "eta2": t["eta2"], "eta3": t["eta3"],
-        "k_s": t["k_s"], "k_st": t["k_st"], "boundary_layer": t["phi"],
-        "observer_gain": t["dp_dsigma"], "learning_rate": t["alpha"] / 1e-3,
-    }
-
-
 def _deep_merge(base: dict, over: Any) -> Any:
     if not isinstance(over, dict):
         return copy.deepcopy(over)
@@ -453,6 +493,13 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     for key, value in data.items():
         if key in _SECTIONS and isinstance(value, dict):
             classes = [_SECTIONS[key]]
+            if key == "controller":
+                try:
+                    ctrl_cls = _controller_cls(value)
+                except ParameterError as exc:
+                    problems.append(str(exc))
+                    continue
+                classes = [ctrl_cls] if issubclass(ctrl_cls, BaseModel) else []
             if key == "controller" and "nominal" in value:
                 problems.append("controller.nominal: the controller's plant model is the "
                                 "[nominal] table (sections motor, friction, link, environment)")
@@ -473,10 +520,14 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     problems += unread_problems(nominal_over, plant)
     if problems:
         fail(problems)
-    controller = _deep_merge(_controller_defaults(preset), conv.get("controller", {}))
-    if isinstance(controller, dict):
-        controller["nominal"] = _deep_merge(plant if isinstance(plant, dict) else base_plant,
-                                            drop_unread(nominal_over))
+    ctrl_in = dict(conv.get("controller", {}))
+    ctrl_cls = _controller_cls(ctrl_in)
+    ctrl_in.pop("kind", None)
+    controller = _deep_merge(ctrl_cls.preset_defaults(preset), ctrl_in)
+    design = _deep_merge(plant if isinstance(plant, dict) else base_plant,
+                         drop_unread(nominal_over))
+    if isinstance(controller, dict) and _has_model(ctrl_cls):
+        controller["nominal"] = design
     full = {k: v for k, v in conv.items() if k not in _SECTIONS}  # unknown keys reach pydantic
     full.setdefault("name", default_name if default_name is not None else "")
     full["preset"] = preset
@@ -488,7 +539,10 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
         problems.append("name: required key is missing (a short name such as 'paper-08')")
         fail(problems)
     errors: list[dict] = []
+    full["controller"] = _build_controller(ctrl_cls, controller, design, errors)
     scenario = _validate_tree(Scenario, full, (), errors)
+    if errors:
+        scenario = None
     if scenario is None:
         fail(_format_errors(errors, deg_paths) or ["invalid scenario"])
     return scenario
@@ -561,7 +615,7 @@ def _nominal_table(s: Scenario) -> dict:
 
     Each is commented with the plant's value (what the controller would otherwise use).
     """
-    plant, full = _model_table(s.plant), _model_table(s.controller.nominal)
+    plant, full = _model_table(s.plant), _model_table(s.nominal)
     diff = mismatch(_plain(full), _plain(plant))
 
     def mark(d: dict, f: dict, p: dict) -> dict:
@@ -589,9 +643,7 @@ def _scenario_table(s: Scenario) -> dict:
     d = {"name": s.name, "description": s.description, "preset": s.preset}
     d["plant"] = _model_table(s.plant)
     d["nominal"] = _nominal_table(s)
-    ctrl = _model_table(s.controller)
-    del ctrl["nominal"]
-    d["controller"] = ctrl
+    d["controller"] = _controller_table(s.controller)
     d["sim"] = _model_table(s.sim)
     d["metrics"] = _model_table(s.metrics)
     return d
@@ -726,12 +778,15 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
     parsed = expand_design(parsed)
     data = _plain(_scenario_table(s))
     if not carry_nominal:  # keep the controller's whole model (its unread fields follow)
-        data["nominal"] = drop_unread(_plain(_model_table(s.controller.nominal)))
+        data["nominal"] = drop_unread(_plain(_model_table(s.nominal)))
     new_presets = [v for p, v, _ in parsed if p == ["preset"]]
     if new_presets and new_presets[-1] != s.preset:
         old = _plain(_scenario_table(scenario_from_dict({"name": s.name, "preset": s.preset})))
         data = _diff(data, old)
         data["name"], data["description"] = s.name, s.description
+    new_kinds = [v for p, v, _ in parsed if p == ["controller", "kind"]]
+    if new_kinds and new_kinds[-1] != s.controller_kind:  # another controller: its defaults
+        data["controller"] = {"kind": new_kinds[-1]}
     for path, value, item in parsed:
         _set_path(data, path, value, item)
     return scenario_from_dict(data, source="--set " + " ".join(repr(i) for _, _, i in parsed))

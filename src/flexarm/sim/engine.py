@@ -129,11 +129,13 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     T = settings.sample_time
     names = tuple(controller.internal_names) if compiled else tuple(
         getattr(controller, "internal_names", ()))
-    sig = np.zeros((K.NSIG, n + 1))  # signal-major: each signal a contiguous row
-    internals = np.zeros((max(1, len(names)), n + 1))
-    ev_t = np.zeros(MAX_EVENTS)
-    ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
-    ev_x = np.zeros(MAX_EVENTS * x0.shape[0])
+    # every entry read back is written first (rows up to the last logged sample, events up
+    # to the count), so the logs need no zeroing: np.empty costs nothing for unused pages
+    sig = np.empty((K.NSIG, n + 1))  # signal-major: each signal a contiguous row
+    internals = np.empty((max(1, len(names)), n + 1))
+    ev_t = np.empty(MAX_EVENTS)
+    ev_code = np.empty(MAX_EVENTS, dtype=np.int64)
+    ev_x = np.empty(MAX_EVENTS * x0.shape[0])
     info = np.zeros(K.NINFO, dtype=np.int64)
     x_end = np.zeros(x0.shape[0])
     sp, gl_noise = sensor_vectors(sensors, n)
