@@ -8,10 +8,13 @@
   saturation) and supplies its parameter and initial-state vectors. The kernel is
   specialised for that step at compile time (:mod:`flexarm.sim.codegen`): no registry of
   kinds, no package file to edit. Internals are declared with names and units.
-* A **Python controller** is any object with ``step(k, t, y) -> u`` (y as above), an
-  optional ``reset()`` called before a run and an optional ``internal_names`` tuple with
-  ``internals`` (a sequence of floats) describing logged internals. It runs in a slower
-  Python loop around the same compiled plant.
+* A **Python controller** is any object with ``step(k, t, m) -> u``, an optional
+  ``reset()`` called before a run and an optional ``internal_names`` tuple with
+  ``internals`` (a sequence of floats) describing logged internals. It declares what it
+  measures by name (``measurements = ("motor_angle", "motor_rate")``, names and units in
+  ``flexarm.plant.layout.MEASUREMENTS``) and then receives ``m`` as a dict of those; one
+  that declares nothing receives the whole vector y as an array. It runs in a slower
+  Python loop around the same compiled plant (:class:`PythonStepper`).
 
 A compiled controller in a user's own package is found by name through the entry-point
 group ``flexarm.controllers`` (:func:`flexarm.control.registry.controller_class`).
@@ -74,6 +77,44 @@ class CompiledController:
 
     def stepper(self, plant, settings) -> CompiledStepper:
         return CompiledStepper(self, plant, settings)
+
+
+class PythonStepper:
+    """A Python controller as the loop runs it: its declared measurements picked from y."""
+
+    def __init__(self, controller):
+        from ..errors import ParameterError
+        from ..plant.layout import MEASUREMENTS
+
+        if not callable(getattr(controller, "step", None)):
+            raise ParameterError(f"controller {type(controller).__name__} has no "
+                                 "step(k, t, m) method")
+        self.controller = controller
+        index = {name: i for i, (name, _) in enumerate(MEASUREMENTS)}
+        wanted = getattr(controller, "measurements", None)
+        if wanted is None:
+            self._pick = None
+        else:
+            bad = [n for n in wanted if n not in index]
+            if bad:
+                raise ParameterError(f"{type(controller).__name__}.measurements: {bad} are "
+                                     f"not measurements; valid: {list(index)}")
+            self._pick = tuple((n, index[n]) for n in wanted)
+        self.internal_names = tuple(getattr(controller, "internal_names", ()))
+
+    @property
+    def internals(self):
+        return self.controller.internals
+
+    def reset(self) -> None:
+        reset = getattr(self.controller, "reset", None)
+        if callable(reset):
+            reset()
+
+    def step(self, k: int, t: float, y: np.ndarray) -> float:
+        if self._pick is None:
+            return self.controller.step(k, t, y)
+        return self.controller.step(k, t, {n: float(y[i]) for n, i in self._pick})
 
 
 class CompiledStepper:

@@ -84,6 +84,11 @@ EVENT_NAMES = ("contact", "separation", "stop", "breakaway")
 # ---- measurement vector handed to a controller at each tick (true values)
 Y_THM, Y_DTHM, Y_THT, Y_DTHT, Y_THC, Y_DTHC, Y_FE, Y_GL, Y_CONTACT, Y_SLIP = range(10)
 NY = 10
+#: the measurement vector by name and unit (index = Y_*), what a controller can declare
+MEASUREMENTS = (("motor_angle", "rad"), ("motor_rate", "rad/s"), ("tip_angle", "rad"),
+                ("tip_rate", "rad/s"), ("contact_angle", "rad"), ("contact_rate", "rad/s"),
+                ("contact_force", "N"), ("coupling_torque", "N m"), ("contact", "1"),
+                ("slip", "1"))
 
 
 #: the slots every link model shares: (slot, PlantParams section, field[, codes of a choice])

@@ -32,6 +32,17 @@ class CheckingIntegrator:
         self.atol = atol
         self.method = method
 
+    def _goes_below(self, x, i, t, t_end, fun, plant, mode, u, p) -> bool:
+        """Whether event i, sitting exactly on zero at t, goes below zero just after it (a
+        crossing: fire, as the kernel does) or not (it stays on or above the surface: a
+        reset that left g = 0 must not fire again at t)."""
+        h = min(1e-9, 1e-6 * (t_end - t))
+        probe = solve_ivp(fun, (t, t + h), x.copy(), method=self.method, rtol=self.rtol,
+                          atol=self.atol)
+        g = np.zeros(self.model.NEV)
+        plant.event_values(probe.y[:, -1], mode, u, p, g)
+        return bool(g[i] < 0.0)
+
     def advance(self, x, mode, u, p, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_ev):
         plant = self.plant
         nev = self.model.NEV
@@ -69,7 +80,9 @@ class CheckingIntegrator:
                 if sol.status == -1:
                     raise RuntimeError(f"solve_ivp failed at t = {t!r}: {sol.message}")
                 fired = [(te[0], i) for i, te in enumerate(sol.t_events)
-                         if te.size and not (te[0] == t and g0[i] == 0.0)]
+                         if te.size and not (te[0] == t and g0[i] == 0.0
+                                             and not self._goes_below(x, i, t, t_end, fun,
+                                                                      plant, mode, u, p))]
                 if sol.status != 1 or not fired:
                     x[:] = sol.y[:, -1]
                     t = t_end

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ..control.base import CompiledController
+from ..control.base import CompiledController, PythonStepper
 from ..errors import ParameterError
 from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import read_common_slots
@@ -114,8 +114,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
             f"method = 'compiled' needs a compiled controller (flexarm.control.base."
             f"CompiledController); got {type(controller).__name__}: use method='python'"
         )
-    if not compiled and not callable(getattr(controller, "step", None)):
-        raise ParameterError(f"controller {type(controller).__name__} has no step(k, t, y) method")
+    stepper = None if compiled else PythonStepper(controller)
 
     if plant_vector is None:
         p = plant_vector_of(plant)
@@ -127,8 +126,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
     T = settings.sample_time
-    names = tuple(controller.internal_names) if compiled else tuple(
-        getattr(controller, "internal_names", ()))
+    names = tuple(controller.internal_names) if compiled else stepper.internal_names
     # every entry read back is written first (rows up to the last logged sample, events up
     # to the count), so the logs need no zeroing: np.empty costs nothing for unused pages
     sig = np.empty((K.NSIG, n + 1))  # signal-major: each signal a contiguous row
@@ -150,9 +148,9 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
                            settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals,
                            ev_t, ev_code, ev_x, True, info, x_end)
     else:
-        stepper = controller.stepper(plant, settings) if compiled else controller
-        if hasattr(stepper, "reset"):
-            stepper.reset()
+        if compiled:
+            stepper = controller.stepper(plant, settings)
+        stepper.reset()
         if method == "checking":
             from .checking import CheckingIntegrator
 
