@@ -1,18 +1,27 @@
-"""Figures of the paper (Figs. 7–9, 14–15) from simulation results.
+"""The paper's figures (Figs. 7–15), one function each, from results or study traces.
 
 Agg-safe by construction: figures are :class:`matplotlib.figure.Figure` objects made
 without :mod:`matplotlib.pyplot`, so no GUI backend is touched, nothing global is
 registered and nothing needs closing; :func:`save_figures` renders them to PNG.
 
-Every function takes one result (or two for the comparisons) and, optionally, the
-axes to draw into (``ax=`` or ``axes=``); it returns the :class:`~matplotlib.figure.Figure`
-(its panels are ``fig.axes``). Angles are shown in degrees, σ in deg/s, time in s.
+Figs. 7–9 take one result (or two for the comparisons) and, optionally, the axes to draw
+into (``ax=`` or ``axes=``); Figs. 10–13 take a study's traces (an :class:`xarray.Dataset`
+with dimensions ``(run, time)``, :data:`flexarm.studies.runner.TRACE_SIGNALS` and
+``TRACE_INTERNALS``), the runs to draw and their labels; Fig. 14 takes either two results
+(with and without the observer) or traces. Every function returns the
+:class:`~matplotlib.figure.Figure` (its panels are ``fig.axes``); every one draws through
+the same panel drawer (:func:`response`), results and traces alike seen as
+:class:`RunView`. Angles are shown in degrees, σ in deg/s, time in s.
 
 =========  =====================================================================
 fig7       (a) θd and θt [deg], (b) F_e and F_d [N], (c) Γ_l [N·m], (d) σ [deg/s],
            (e) applied u [V] with ±u_sat
 fig8       λ̂ (Block III, eq. 24) against the true λ
 fig9       (a) K_P, (b) K_I, (c) K_D of eq. (39)
+fig10      §6.2, k_e and v_e ±10 %, F_d = 20 N: (a) F_e, (b) Γ_l, (c) σ, (d) u
+fig11      §6.3, tip mass ±50 %: (a) θd and θt, (b) F_e, (c) Γ_l, (d) u
+fig12      §6.4, motor J and v ±20 %: the panels of fig11
+fig13      §6.5, tip mass ±25 % with v ±10 %: the panels of fig11
 fig14      fig7's panels for two runs: with DO black, without DO red (as in the paper)
 fig15      fig9's panels for two runs, same colours
 =========  =====================================================================
@@ -28,7 +37,8 @@ import numpy as np
 from ._atomic import atomic_write
 from .params import DEG_PER_RAD
 
-__all__ = ["fig7", "fig8", "fig9", "fig14", "fig15", "save_figures"]
+__all__ = ["RunView", "fig7", "fig8", "fig9", "fig10", "fig11", "fig12", "fig13", "fig14",
+           "fig15", "response", "save_figures"]
 
 WITH_DO_COLOR = "black"
 WITHOUT_DO_COLOR = "red"
@@ -75,43 +85,98 @@ def _label_panels(axes, titles):
     axes[-1].set_xlabel("time [s]")
 
 
-def _response(axes, runs, name):
-    """fig7 / fig14 panels for one or two runs."""
-    fig, axes = _axes(axes, 5, name)
-    ref, ref_color = runs[0][0], REFERENCE_COLOR
-    t0 = ref.t
-    axes[0].plot(t0, _desired_angle(ref) * DEG_PER_RAD, "--", color=ref_color, lw=1.2,
-                 label="θd (desired)")
-    F_d = getattr(ref.controller, "desired_force", None)
-    if F_d is not None:
-        axes[1].plot(t0[[0, -1]], [F_d, F_d], "--", color=ref_color, lw=1.2,
-                     label=f"F_d = {F_d:g} N")
-    u_sat = ref.plant.motor.saturation_voltage
-    for level in (u_sat, -u_sat):
-        axes[4].axhline(level, color="0.6", lw=0.8, ls=":")
-    for result, label, color in runs:
-        t = result.t
-        suffix = f" {label}" if label else ""
-        axes[0].plot(t, result["tip_angle"] * DEG_PER_RAD, color=color, lw=1.0, label=f"θt{suffix}")
-        axes[1].plot(t, result["contact_force"], color=color, lw=1.0, label=f"F_e{suffix}")
-        axes[2].plot(t, result["coupling_torque"], color=color, lw=1.0, label=f"Γ_l{suffix}")
-        axes[3].plot(t, result["sigma"] * DEG_PER_RAD, color=color, lw=1.0, label=f"σ{suffix}")
-        axes[4].plot(t, result["applied_voltage"], color=color, lw=1.0, label=f"u{suffix}")
-    axes[0].set_ylabel("angle [deg]")
-    axes[1].set_ylabel("force [N]")
-    axes[2].set_ylabel("torque [N·m]")
-    axes[3].set_ylabel("σ [deg/s]")
-    axes[4].set_ylabel("voltage [V]")
-    _label_panels(axes, zip("abcde", ("tracking of the desired trajectory (position control)",
-                                      "contact force regulation (force control)",
-                                      "coupling torque", "sliding surface",
-                                      "control input voltage (applied)"), strict=False))
-    for ax in axes[:2]:
-        ax.legend(loc="best", fontsize=8)
-    if len(runs) > 1:
-        for ax in axes[2:]:
-            ax.legend(loc="best", fontsize=8)
+#: panel name → (signal, scale to display units, symbol, y label, title)
+PANELS = {
+    "tracking": ("tip_angle", DEG_PER_RAD, "θt", "angle [deg]",
+                 "tracking of the desired trajectory (position control)"),
+    "force": ("contact_force", 1.0, "F_e", "force [N]",
+              "contact force regulation (force control)"),
+    "torque": ("coupling_torque", 1.0, "Γ_l", "torque [N·m]", "coupling torque"),
+    "sigma": ("sigma", DEG_PER_RAD, "σ", "σ [deg/s]", "sliding surface"),
+    "voltage": ("applied_voltage", 1.0, "u", "voltage [V]", "control input voltage (applied)"),
+}
+RESPONSE_PANELS = ("tracking", "force", "torque", "sigma", "voltage")
+STUDY_PANELS = ("tracking", "force", "torque", "voltage")
+NOMINAL_COLOR = "black"
+
+
+class RunView:
+    """One run to draw: a result, or one run of a study's traces (same signal names)."""
+
+    def __init__(self, data, run=None):
+        self._data, self._run = data, run
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.asarray(self._data.t if self._run is None else self._data["time"])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if self._run is None:
+            return np.asarray(self._data[name])
+        return np.asarray(self._data[name].sel(run=self._run))
+
+    def desired_angle(self) -> np.ndarray:
+        return _desired_angle(self._data) if self._run is None else self["theta_d"]
+
+
+def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=None, title="",
+             axes=None, name="response", reference=None):
+    """Draw ``panels`` (names of :data:`PANELS`) for ``runs``: (RunView, label, colour,
+    line width) each, drawn in order; θd of the tracking panel is the ``reference`` run's
+    (default the first). ``desired_force``
+    and ``saturation`` add the F_d line and the ±u_sat limits; ``axes``: as many Axes as
+    panels, to draw into."""
+    fig, axes = _axes(axes, len(panels), name)
+    ref = reference if reference is not None else runs[0][0]
+    for ax, panel in zip(axes, panels, strict=True):
+        signal, scale, symbol, ylabel, _ = PANELS[panel]
+        if panel == "tracking":
+            ax.plot(ref.t, ref.desired_angle() * DEG_PER_RAD, "--", color=REFERENCE_COLOR,
+                    lw=1.2, label="θd (desired)")
+        if panel == "force" and desired_force is not None:
+            ax.plot(ref.t[[0, -1]], [desired_force, desired_force], "--", color=REFERENCE_COLOR,
+                    lw=1.2, label=f"F_d = {desired_force:g} N")
+        if panel == "voltage" and saturation is not None:
+            for level in (saturation, -saturation):
+                ax.axhline(level, color="0.6", lw=0.8, ls=":")
+        for run, label, color, lw in runs:
+            ax.plot(run.t, run[signal] * scale, color=color, lw=lw,
+                    label=f"{symbol} {label}".strip())
+        ax.set_ylabel(ylabel)
+    _label_panels(axes, zip("abcdefgh", (PANELS[p][4] for p in panels), strict=False))
+    for ax in axes[:2] if len(runs) == 1 else axes:
+        ax.legend(loc="best", fontsize=7 if len(runs) > 2 else 8)
+    if title:
+        fig.suptitle(title, fontsize=11)
     return fig
+
+
+def _response(axes, runs, name):
+    """fig7 / fig14: the five panels for one or two results."""
+    ref = runs[0][0]
+    return response([(RunView(r), label, color, 1.0) for r, label, color in runs],
+                    RESPONSE_PANELS, desired_force=getattr(ref.controller, "desired_force", None),
+                    saturation=ref.plant.motor.saturation_voltage, axes=axes, name=name)
+
+
+def _study(traces, runs, labels, panels, *, nominal, desired_force, saturation, title, axes,
+           name):
+    """A study's runs: the nominal black and thicker, drawn last; the others in viridis."""
+    from matplotlib import colormaps
+
+    if len(runs) != len(labels):
+        raise ValueError(f"runs and labels differ in length ({len(runs)} vs {len(labels)})")
+    label_of = dict(zip(runs, labels, strict=True))
+    others = [r for r in runs if r != nominal]
+    shades = [colormaps["viridis"](x) for x in np.linspace(0.0, 0.9, max(len(others), 1))]
+    drawn = [(RunView(traces, r), label_of[r], c, 1.0) for r, c in zip(others, shades,
+                                                                          strict=False)]
+    reference = None
+    if nominal in runs:  # drawn last, on top; the reference of θd
+        reference = RunView(traces, nominal)
+        drawn.append((reference, label_of[nominal], NOMINAL_COLOR, 1.4))
+    return response(drawn, panels, desired_force=desired_force, saturation=saturation,
+                    title=title, axes=axes, name=name, reference=reference)
 
 
 def _gains(axes, runs, name):
@@ -166,8 +231,51 @@ def fig9(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_
     return _gains(axes, _runs(result, other, labels, colors), "fig9")
 
 
-def fig14(with_do, without_do, *, axes=None):
-    """Fig. 14: fig7's five panels for the runs with DO (black) and without DO (red)."""
+def fig10(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
+          axes=None):
+    """Fig. 10: ±10 % k_e and v_e at F_d = 20 N — (a) F_e, (b) Γ_l, (c) σ, (d) u."""
+    return _study(traces, runs, labels, ("force", "torque", "sigma", "voltage"),
+                  nominal=nominal, desired_force=desired_force, saturation=saturation,
+                  title="Fig. 10: environment k_e, v_e ±10 % (F_d = 20 N)", axes=axes,
+                  name="fig10")
+
+
+def fig11(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
+          axes=None):
+    """Fig. 11: tip mass ±50 % — (a) θd, θt, (b) F_e, (c) Γ_l, (d) u."""
+    return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
+                  desired_force=desired_force, saturation=saturation,
+                  title="Fig. 11: tip mass m ±50 %", axes=axes, name="fig11")
+
+
+def fig12(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
+          axes=None):
+    """Fig. 12: motor inertia J and viscous friction v ±20 % — the panels of fig11."""
+    return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
+                  desired_force=desired_force, saturation=saturation,
+                  title="Fig. 12: motor J and v ±20 %", axes=axes, name="fig12")
+
+
+def fig13(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
+          axes=None):
+    """Fig. 13: tip mass ±25 % with viscous friction ±10 % — the panels of fig11."""
+    return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
+                  desired_force=desired_force, saturation=saturation,
+                  title="Fig. 13: tip mass ±25 % and v ±10 %", axes=axes, name="fig13")
+
+
+def fig14(with_do, without_do=None, labels=None, *, nominal=None, desired_force=20.0,
+          saturation=10.0, axes=None):
+    """Fig. 14 (§6.6): fig7's five panels, with the observer (black) and without (red).
+
+    ``fig14(with_do, without_do)`` for two results, or ``fig14(traces, runs, labels,
+    nominal=...)`` for the observer study's traces (the run with DO as ``nominal``).
+    """
+    if not _is_result(with_do):
+        return _study(with_do, without_do, labels, RESPONSE_PANELS, nominal=nominal,
+                      desired_force=desired_force, saturation=saturation,
+                      title="Fig. 14: APIDSMC with and without the disturbance observer",
+                      axes=axes, name="fig14")
     return _response(axes, [(with_do, "with DO", WITH_DO_COLOR),
                             (without_do, "without DO", WITHOUT_DO_COLOR)], "fig14")
 

@@ -434,11 +434,11 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
 
 # --------------------------------------------------------------------------- figures
 def _figures(study: PaperStudy, table, traces) -> dict:
-    from . import figures
+    from .. import plots
 
     if traces is None:
         return {}
-    fn = getattr(figures, study.figure)
+    fn = getattr(plots, study.figure)
     sel = table
     if study.name == "environment":
         sel = table[table["controller.desired_force"] == 20.0]
