@@ -22,6 +22,10 @@ GROUP = "flexarm.controllers"
 #: the controllers flexarm ships: name → "module:class"
 BUILTIN = {
     "apidsmc": "flexarm.control.apidsmc:APIDSMC",
+    "apidsmc-no-do": "flexarm.control.apidsmc_variants:APIDSMCNoDO",
+    "apidsmc-fixed": "flexarm.control.apidsmc_variants:APIDSMCFixed",
+    "rigid-impedance": "flexarm.control.rigid_impedance:RigidImpedance",
+    "explicit-force": "flexarm.control.explicit_force:ExplicitForce",
     "pd": "flexarm.control.pd:PDController",
     "hold": "flexarm.control.pd:HoldVoltage",
     "tick": "flexarm.control.pd:TickRamp",
