@@ -277,7 +277,9 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     from ..io.results import versions
     from ..io.scenario import load_scenario, scenario_to_toml
 
-    total = 4 + 1 + len(STUDY_SECTIONS) + 1
+    from .comparison import comparison_section
+
+    total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1
     done = [0]
 
     def tick(label: str):
@@ -288,9 +290,10 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     nominal = _nominal_sections(quick, tick)
     studies = _study_sections(quick, workers, tick)
     evaluation = _evaluation_section(quick, tick)
+    comparison = comparison_section(quick, tick)
     by_key = {s.key: s for s in studies}
     sections = [nominal[0], nominal[1], *(by_key[n] for n, _ in STUDY_SECTIONS[:4]), nominal[2],
-                by_key["observer"], evaluation]
+                by_key["observer"], evaluation, comparison]
     if on_step is not None:
         on_step("writing", total, total)
 
