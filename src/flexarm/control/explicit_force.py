@@ -11,7 +11,7 @@ investigation of explicit force control strategies for manipulators", IEEE TAC 3
   U_{k+1} = clip(U_k + T k_i (F_d − F_e), ±U_max) (forward Euler, anti-windup clip),
   U at the switch = the last free-motion command (bumpless transfer)
 
-Tuning (a fair baseline, ``examples/tune_baselines.py``): on paper-08's design plant,
+Tuning (a fair baseline, ``scripts/tune_baselines.py``): on paper-08's design plant,
 first k_p, k_d minimising e_p (k_p ∈ {200, …, 3200} V/rad, k_d/k_p ∈ {0.05, 0.1, 0.2} s),
 then k_f, k_i, k_v minimising e_f (k_f ∈ {0.05, …, 2} V/N, k_i ∈ {0.5, …, 10} V/(N·s),
 k_v ∈ {0, …, 10} V·s/rad); a point counts only if it completes with at most 10 % of the

@@ -23,7 +23,7 @@ r_m = 1/100 s², Table II) and its design rule (eq. 23) — the force it settles
 design's; the inner loop's job is tracking, so ω, ζ were chosen by a grid search on
 paper-08's design plant (ω ∈ {2, 3, 5, 10, 20, 40} rad/s × ζ ∈ {0.7, 1}) minimising e_p,
 feasible only if the run completes with at most 10 % at ±u_sat with ideal and with
-realistic sensors (``examples/tune_baselines.py``). A softer inner loop (ω = 2 rad/s)
+realistic sensors (``scripts/tune_baselines.py``). A softer inner loop (ω = 2 rad/s)
 happens to press harder (14 N instead of 10 N at λ = 0.8) at 6× the tracking error.
 It reads the true contact force F_e (a force sensor at the contact point).
 """

@@ -8,7 +8,7 @@ the edge of any grid, so a point must also work with a realistic measurement: θ
 θ̇m by differencing, one sample of computation delay. A point is feasible when both runs
 (ideal, realistic) complete with at most 10 % of the run at ±u_sat; the cost of a point is
 the larger of its two costs (good in the paper's ideal setting *and* with real sensors).
-Run it with ``python examples/tune_baselines.py`` (about a minute; prints the best points).
+Run it with ``python scripts/tune_baselines.py`` (about a minute; prints the best points).
 """
 
 from __future__ import annotations
