@@ -24,7 +24,6 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import njit
-from .._validation import Frozen
 from ..estimation.fictitious_arm import (
     F_CONTACT,
     F_DTHT,
@@ -63,7 +62,8 @@ from .impedance import (
     impedance_advance,
     target_stiffness,
 )
-from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
+from .task import ImpedanceTask
+from .trajectory import NTRAJ, trajectory
 
 # ---- parameter vector layout: nominal plant vector, then these
 (C_T, C_K0, C_K1, C_ETA1, C_ETA2, C_ETA3, C_KS, C_KST, C_PHI, C_DPDS, C_USE_DO, C_FF,
@@ -282,7 +282,7 @@ def write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s,
 _PAPER = preset_table("paper")
 
 
-class APIDSMC(Frozen, CompiledController):
+class APIDSMC(ImpedanceTask, CompiledController):
     """The paper's impedance controller: Blocks II–IV with the fictitious arm of Block III.
 
     Defaults are the paper preset (Table II converted by the per-degree rule, spec §1)
@@ -295,11 +295,6 @@ class APIDSMC(Frozen, CompiledController):
     internals: ClassVar[tuple[Internal, ...]] = INTERNALS
 
     nominal: PlantParams = Field(description="plant model used by the controller and Block III")
-    trajectory: Trajectory = Field(default_factory=PaperTrajectory, discriminator="kind")
-    desired_force: float = Field(_PAPER["F_d"], gt=0, description="F_d [N]")
-    impedance_angle: float = Field(_PAPER["theta_d"], description="θd in eq. (23) [rad]")
-    damping_ratio: float = Field(1.0 / 3.0, gt=0, description="k_d/k_p [s]")
-    mass_ratio: float = Field(1.0 / 100.0, gt=0, description="k_m/k_p [s²]")
     k0: float = Field(_PAPER["k0"], gt=0, description="k_0 of θ̇er [1/s²]")
     k1: float = Field(_PAPER["k1"], gt=0, description="k_1 of θ̇er [1/s]")
     KP0: float = Field(_PAPER["KP0"], description="K_P(0) [1/s²]")

@@ -30,11 +30,11 @@ import numpy as np
 from pydantic import Field
 
 from .._jit import njit
-from .._validation import Frozen
 from ..params import preset_table
 from ..plant.layout import Y_DTHM, Y_FE, Y_THM
 from .base import CompiledController, Internal
-from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
+from .task import ForceTask
+from .trajectory import NTRAJ, trajectory
 
 # parameter vector: [T, k_p, k_d, k_f, k_i, k_v, F_on, F_d, U_max, trajectory(NTRAJ)]
 EF_T, EF_KP, EF_KD, EF_KF, EF_KI, EF_KV, EF_FON, EF_FD, EF_UMAX = range(9)
@@ -62,14 +62,13 @@ def explicit_force_step(k, t, y, cp, cs, out):
         u = cs[ES_U] + cp[EF_KF] * ef - cp[EF_KV] * y[Y_DTHM]
         umax = cp[EF_UMAX]
         cs[ES_U] = min(max(cs[ES_U] + cp[EF_T] * cp[EF_KI] * ef, -umax), umax)
-    out[0] = thd
-    out[1] = cs[ES_PHASE]
-    out[2] = ef
-    out[3] = cs[ES_U]
+    logged = (thd, cs[ES_PHASE], ef, cs[ES_U])  # the internals, in order
+    for i in range(len(logged)):
+        out[i] = logged[i]
     return u
 
 
-class ExplicitForce(Frozen, CompiledController):
+class ExplicitForce(ForceTask, CompiledController):
     """PD on θm in free motion; PI on the measured F_e with damping on θ̇m after contact."""
 
     step_function: ClassVar = explicit_force_step
@@ -80,8 +79,6 @@ class ExplicitForce(Frozen, CompiledController):
         Internal("force_integral", "V", "integral term U of the force loop"),
     )
 
-    trajectory: Trajectory = Field(default_factory=PaperTrajectory, discriminator="kind")
-    desired_force: float = Field(_PAPER["F_d"], gt=0, description="F_d [N]")
     kp: float = Field(3200.0, ge=0, description="free-motion k_p [V/rad]")
     kd: float = Field(640.0, ge=0, description="free-motion k_d [V·s/rad]")
     kf: float = Field(2.0, ge=0, description="force gain k_f [V/N]")

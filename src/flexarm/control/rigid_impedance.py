@@ -36,12 +36,12 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import njit
-from .._validation import Frozen
 from ..params import PlantParams, preset_table
 from ..plant.layout import Y_DTHM, Y_FE, Y_THM
 from .base import CompiledController, Internal
 from .impedance import check_target_stiffness, impedance_accel, impedance_advance, target_stiffness
-from .trajectory import NTRAJ, PaperTrajectory, Trajectory, trajectory
+from .task import ImpedanceTask
+from .trajectory import NTRAJ, trajectory
 
 # parameter vector: [T, I, v n², K n, l, k_p, r_d, r_m, ω, ζ, trajectory(NTRAJ)]
 RI_T, RI_I, RI_VN2, RI_KN, RI_L, RI_KP, RI_RD, RI_RM, RI_W, RI_Z = range(10)
@@ -72,15 +72,13 @@ def rigid_impedance_step(k, t, y, cp, cs, out):
     u = (cp[RI_I] * v + cp[RI_VN2] * y[Y_DTHM] + cp[RI_L] * force) / cp[RI_KN]
     cs[RS_EPS], cs[RS_DEPS] = impedance_advance(eps, deps, force, kp, cp[RI_RD], cp[RI_RM],
                                                 cp[RI_T], 1)
-    out[0] = thd
-    out[1] = thr
-    out[2] = eps
-    out[3] = e
-    out[4] = force
+    logged = (thd, thr, eps, e, force)  # the internals, in order
+    for i in range(len(logged)):
+        out[i] = logged[i]
     return u
 
 
-class RigidImpedance(Frozen, CompiledController):
+class RigidImpedance(ImpedanceTask, CompiledController):
     """Position-based impedance on θm designed on a rigid link touching at its tip."""
 
     step_function: ClassVar = rigid_impedance_step
@@ -93,11 +91,6 @@ class RigidImpedance(Frozen, CompiledController):
     )
 
     nominal: PlantParams = Field(description="design model (only J, v, n, K, l, m, k_e, θe read)")
-    trajectory: Trajectory = Field(default_factory=PaperTrajectory, discriminator="kind")
-    desired_force: float = Field(_PAPER["F_d"], gt=0, description="F_d [N]")
-    impedance_angle: float = Field(_PAPER["theta_d"], description="θd* in eq. (23) [rad]")
-    damping_ratio: float = Field(1.0 / 3.0, gt=0, description="k_d/k_p [s]")
-    mass_ratio: float = Field(1.0 / 100.0, gt=0, description="k_m/k_p [s²]")
     bandwidth: float = Field(10.0, gt=0, description="inner-loop natural frequency ω [rad/s]")
     damping: float = Field(0.7, gt=0, description="inner-loop damping ratio ζ")
 

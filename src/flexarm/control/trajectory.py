@@ -1,18 +1,19 @@
 """Reference trajectories θd(t), compiled, with the velocity and acceleration.
 
-A trajectory is a float64 vector ``tr`` of length :data:`NTRAJ`; ``tr[0]`` is the kind.
+Every trajectory is, for the compiled code, a piecewise quadratic: a float64 vector ``tr``
+of length :data:`NTRAJ` holding the number of pieces n (≤ :data:`MAX_PIECES`), then per
+piece j its start time t_j and coefficients (a_j, b_j, c_j) in the local time τ = t − t_j:
 
-======  ==============  ==================================================
-kind    name            parameters (SI)
-======  ==============  ==================================================
-0       constant        tr[1] = angle [rad]
-1       paper (56)      tr[1] = output units per degree (π/180 for SI): 5t², 10t − 5, …
-2       ramp            tr[1] θ0, tr[2] θ1 [rad], tr[3] t0, tr[4] t1 [s] (linear in between)
-======  ==============  ==================================================
+    θd = a_j + b_j τ + c_j τ²,  θ̇d = b_j + 2 c_j τ,  θ̈d = 2 c_j     for t_j ≤ t < t_{j+1}
+
+(the first piece also holds before t_0, the last after its start). The specs below —
+``constant``, ``paper`` (eq. 56), ``ramp`` and ``piecewise`` (any pieces of your own) — only
+produce pieces, so a new trajectory needs no compiled code and no kind to dispatch on.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Literal
 
@@ -22,50 +23,63 @@ from pydantic import Field, model_validator
 from .._jit import njit
 from .._validation import Frozen
 
-NTRAJ = 5
-TRAJ_CONSTANT = 0
-TRAJ_PAPER = 1
-TRAJ_RAMP = 2
+#: the most pieces a trajectory may have
+MAX_PIECES = 8
+NTRAJ = 1 + 4 * MAX_PIECES
 
 _D2R = math.pi / 180.0
 
 
 @njit(cache=True, inline="always")
 def trajectory(tr, t):
-    """(θd, θ̇d, θ̈d) at time t."""
-    kind = int(tr[0])
-    if kind == TRAJ_PAPER:  # eq. (56), in degrees, times tr[1]
-        g = tr[1]
-        if t < 0.0:
-            return 0.0, 0.0, 0.0
-        if t < 1.0:
-            return 5.0 * t * t * g, 10.0 * t * g, 10.0 * g
-        if t < 3.0:
-            return (10.0 * t - 5.0) * g, 10.0 * g, 0.0
-        if t < 4.0:
-            return (10.0 * (4.0 * t - 0.5 * t * t) - 50.0) * g, 10.0 * (4.0 - t) * g, -10.0 * g
-        return 30.0 * g, 0.0, 0.0
-    if kind == TRAJ_RAMP:
-        th0 = tr[1]
-        th1 = tr[2]
-        t0 = tr[3]
-        t1 = tr[4]
-        if t <= t0:
-            return th0, 0.0, 0.0
-        if t >= t1:
-            return th1, 0.0, 0.0
-        rate = (th1 - th0) / (t1 - t0)
-        return th0 + rate * (t - t0), rate, 0.0
-    return tr[1], 0.0, 0.0
+    """(θd, θ̇d, θ̈d) at time t of the piecewise quadratic ``tr``."""
+    j = 0
+    for i in range(1, int(tr[0])):
+        if t >= tr[1 + 4 * i]:
+            j = i
+        else:
+            break
+    k = 1 + 4 * j
+    tau = t - tr[k] if j > 0 or t >= tr[k] else 0.0
+    a = tr[k + 1]
+    b = tr[k + 2]
+    c = tr[k + 3]
+    if j == 0 and t < tr[k]:  # before the first piece: its value at its start, at rest
+        return a, 0.0, 0.0
+    return a + b * tau + c * tau * tau, b + 2.0 * c * tau, 2.0 * c
+
+
+def from_pieces(pieces) -> np.ndarray:
+    """The compiled vector of pieces [(t_start, a, b, c), ...] (start times increasing)."""
+    pieces = [tuple(map(float, p)) for p in pieces]
+    if not 1 <= len(pieces) <= MAX_PIECES:
+        raise ValueError(f"a trajectory has 1 to {MAX_PIECES} pieces, got {len(pieces)}")
+    starts = [p[0] for p in pieces]
+    if any(not math.isfinite(v) for p in pieces for v in p[1:]) or any(
+            not b > a for a, b in itertools.pairwise(starts)):
+        raise ValueError(f"pieces must be finite with increasing start times, got {pieces}")
+    tr = np.zeros(NTRAJ)
+    tr[0] = len(pieces)
+    for j, p in enumerate(pieces):
+        tr[1 + 4 * j: 5 + 4 * j] = p
+    return tr
 
 
 def constant(angle: float) -> np.ndarray:
-    return np.array([TRAJ_CONSTANT, angle, 0.0, 0.0, 0.0])
+    return from_pieces([(0.0, angle, 0.0, 0.0)])
+
+
+def paper_pieces(scale: float = _D2R) -> list[tuple[float, float, float, float]]:
+    """Eq. (56) in local time: 5t² (0–1 s), 10t − 5 (1–3 s), 10(4t − t²/2) − 50 (3–4 s), 30
+    after (degrees, times ``scale``)."""
+    g = scale
+    return [(0.0, 0.0, 0.0, 5.0 * g), (1.0, 5.0 * g, 10.0 * g, 0.0),
+            (3.0, 25.0 * g, 10.0 * g, -5.0 * g), (4.0, 30.0 * g, 0.0, 0.0)]
 
 
 def paper(scale: float = _D2R) -> np.ndarray:
     """Eq. (56): 0 → 30° with contact at θd(3 s) = 25° (scale: output units per degree)."""
-    return np.array([TRAJ_PAPER, scale, 0.0, 0.0, 0.0])
+    return from_pieces(paper_pieces(scale))
 
 
 def ramp(start: float, end: float, t_start: float, t_end: float) -> np.ndarray:
@@ -74,7 +88,8 @@ def ramp(start: float, end: float, t_start: float, t_end: float) -> np.ndarray:
                          f"{(start, end, t_start, t_end)}")
     if not t_end > t_start:
         raise ValueError(f"ramp: t_end = {t_end!r} must be > t_start = {t_start!r}")
-    return np.array([TRAJ_RAMP, start, end, t_start, t_end])
+    rate = (end - start) / (t_end - t_start)
+    return from_pieces([(t_start, start, rate, 0.0), (t_end, end, 0.0, 0.0)])
 
 
 # --------------------------------------------------------------------------- specs
@@ -119,7 +134,24 @@ class RampTrajectory(Frozen):
         return ramp(self.start, self.end, self.t_start, self.t_end)
 
 
-Trajectory = ConstantTrajectory | PaperTrajectory | RampTrajectory
+class PiecewiseTrajectory(Frozen):
+    """Any piecewise quadratic θd: pieces (t_start [s], a [rad], b [rad/s], c [rad/s²]) with
+    θd = a + b τ + c τ², τ = t − t_start, each holding until the next starts."""
+
+    kind: Literal["piecewise"] = "piecewise"
+    pieces: list[tuple[float, float, float, float]] = Field(
+        description="(t_start [s], a [rad], b [rad/s], c [rad/s²]) per piece")
+
+    @model_validator(mode="after")
+    def _valid(self):
+        from_pieces(self.pieces)
+        return self
+
+    def vector(self) -> np.ndarray:
+        return from_pieces(self.pieces)
+
+
+Trajectory = ConstantTrajectory | PaperTrajectory | RampTrajectory | PiecewiseTrajectory
 
 
 def evaluate(spec, t):

@@ -278,6 +278,13 @@ def _deviation_claims(study: PaperStudy, table, paper_value: float, paper_bound:
     return claims
 
 
+def _zero_force_claims(study, table) -> list:
+    """The zero-force-error claim over all runs, and over the v ≥ v_n runs."""
+    return [_zero_force_claim(study, table),
+            _zero_force_claim(study, table, table[table["plant.motor.viscous_friction:pct"] >= 0],
+                              " (restricted to v ≥ v_n)")]
+
+
 def _zero_force_claim(study: PaperStudy, table, rows=None, qualifier: str = "") -> Claim:
     """'The steady-state force error is zero' over ``rows`` (default all runs)."""
     rows = table if rows is None else rows
@@ -387,10 +394,7 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
                      f"v −20 % runs give {minus['free_deviation_deg'].max():.3f}° (the a·ẏ "
                      "term compensates viscous friction with the nominal v, spec §7)")
         claims.append(_restricted_deviation_claim(study, table, 0.8))
-        claims.append(_zero_force_claim(study, table))
-        claims.append(_zero_force_claim(
-            study, table, table[table["plant.motor.viscous_friction:pct"] >= 0],
-            " (restricted to v ≥ v_n)"))
+        claims += _zero_force_claims(study, table)
         return claims, notes
     if study.name == "payload-motor":
         claims = _deviation_claims(study, table, 0.5, 0.6,
@@ -400,10 +404,7 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
         notes.append("§6.5's text says 'almost 0.5°', the conclusion (§7) 'less than 0.6°'; "
                      "both are checked")
         claims.append(_restricted_deviation_claim(study, table, 0.5))
-        claims.append(_zero_force_claim(study, table))
-        claims.append(_zero_force_claim(
-            study, table, table[table["plant.motor.viscous_friction:pct"] >= 0],
-            " (restricted to v ≥ v_n)"))
+        claims += _zero_force_claims(study, table)
         return claims, notes
     if study.name == "observer":
         t = table.set_index("controller.observer")
