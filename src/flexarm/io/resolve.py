@@ -288,7 +288,10 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     problems += unread_problems(nominal_over, plant)
     if problems:
         fail(problems)
-    ctrl_in = dict(conv.get("controller", {}))
+    ctrl_in = conv.get("controller", {})
+    if not isinstance(ctrl_in, dict):
+        fail([f"controller = {ctrl_in!r}: must be a table ([controller] with kind and fields)"])
+    ctrl_in = dict(ctrl_in)
     ctrl_cls = _controller_cls(ctrl_in)
     ctrl_in.pop("kind", None)
     controller = _deep_merge(ctrl_cls.preset_defaults(preset), ctrl_in)
