@@ -22,7 +22,7 @@ D2R = math.pi / 180.0
 KEYS = {
     "e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s", "t_contact_s",
     "n_separations", "force_final_N", "force_error_final_pct", "lambda_hat_final",
-    "lambda_settle_s", "free_tracking_error_max_deg", "status",
+    "lambda_settle_s", "free_tracking_error_max_deg", "force_error_last_max_N", "status",
 }
 
 
@@ -166,3 +166,12 @@ def test_bad_windows_are_rejected():
 def test_table_iii_is_read_as_ep_ef_rmse_rmsv():
     for row in TABLE_III.values():  # e_p + e_f = RMSE to the printed digits
         assert row["e_p_deg"] + row["e_f_N"] == pytest.approx(row["rmse"], abs=2e-3)
+
+
+def test_force_error_over_the_last_second_is_the_largest_deviation_there():
+    r = synthetic(n=10001)
+    m = paper_metrics(r)
+    t = np.asarray(r.t)
+    last = t >= t[-1] - 1.0 - 1e-9
+    expected = np.max(np.abs(np.asarray(r["contact_force"])[last] - r.controller.desired_force))
+    assert m.force_error_last_max_N == pytest.approx(expected, rel=1e-15)

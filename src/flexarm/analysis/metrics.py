@@ -65,6 +65,8 @@ class PaperMetrics:
     lambda_hat_final : estimated contact ratio λ̂ at the last sample (NaN if not logged)
     lambda_settle_s : first time after which |λ̂ − λ| ≤ 0.01 holds up to the end of the
         run, λ the plant's true contact ratio [s] (NaN if it does not hold at the end)
+    force_error_last_max_N : max |F_e − F_d| over the run's last second (t ≥ t_f − 1 s;
+        NaN when the run ended before it) [N]
     free_tracking_error_max_deg : max |θd − θt| before the first contact (whole run if
         there is none) [deg]
     status : the run's status ("completed", "diverged", "failed")
@@ -83,6 +85,7 @@ class PaperMetrics:
     lambda_hat_final: float
     lambda_settle_s: float
     free_tracking_error_max_deg: float
+    force_error_last_max_N: float
     status: str
 
     def to_dict(self) -> dict:
@@ -167,6 +170,7 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
     u = np.asarray(result["applied_voltage"], dtype=float)
     mc = np.zeros(om.NMC)
     mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = t_c, t_p, t_f, F_d
+    mc[om.M_TLAST] = t_f - om.FORCE_WINDOW_S
     mc[om.M_LAM] = plant.environment.contact_ratio if plant is not None else float("nan")
     mc[om.M_USAT] = (plant.motor.saturation_voltage if plant is not None
                      else float(np.max(np.abs(u))))

@@ -8,8 +8,10 @@ verdict (field)    passes when
 ================== ======================================================================
 contact_made       the arm touched the surface (a contact event; its time is reported)
 force_regulated    |F_e − F_d| ≤ max(10 % of |F_d|, 0.1 N) at every sample of the last
-                   second of the run (``FORCE_WINDOW_S``); a study without traces judges
-                   F_e(t_f) only (``force_basis = "final sample"``)
+                   second of the run (``flexarm.sim.online_metrics.FORCE_WINDOW_S``,
+                   accumulated in the kernel: single runs and study rows alike); a run
+                   that did not complete is judged on F_e at its end
+                   (``force_basis = "final sample"``)
 not_saturated      the command was at ±u_sat for at most 10 % of the run
 lambda_off_bounds  the estimate λ̂(t_f) is not at a bound of its projection
                    [contact_ratio_min, contact_ratio_max] (pinned: the estimator gave up)
@@ -24,14 +26,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
 
-__all__ = ["FORCE_REL_TOL", "FORCE_WINDOW_S", "VERDICT_COLUMNS", "Verdict", "run_verdict",
+__all__ = ["FORCE_REL_TOL", "VERDICT_COLUMNS", "Verdict", "run_verdict",
            "summary_fractions", "verdict_from_metrics"]
 
 FORCE_REL_TOL = 0.10          # |F_e − F_d| ≤ 10 % of F_d …
 FORCE_ABS_TOL = 0.1           # … and never tighter than 0.1 N [N]
-FORCE_WINDOW_S = 1.0          # the force is judged over the last second [s]
 SATURATED_FRACTION = 0.10     # at ±u_sat for more than 10 % of the run fails
 TRACKING_TOL_DEG = 2.0        # max |θd − θt| before contact [deg]
 _BOUND_TOL = 1e-9             # λ̂ within this of a bound counts as pinned
@@ -140,11 +140,15 @@ def verdict_from_metrics(metrics: dict, scenario, *, force_error_max: float | No
                          basis: str = "final sample") -> Verdict:
     """Verdicts from a metrics dict (:class:`~flexarm.analysis.metrics.PaperMetrics` fields).
 
-    Without ``force_error_max`` (a study row: the kernel keeps no traces) the force is
-    judged at t_f only, ``|F_e(t_f) − F_d|``.
+    Without ``force_error_max`` the force is judged over the last second from the metrics'
+    ``force_error_last_max_N`` (studies and single runs alike), or at t_f only,
+    ``|F_e(t_f) − F_d|``, when the run did not complete.
     """
     c = scenario.controller
     F_d = float(c.desired_force)
+    if force_error_max is None and str(metrics.get("status")) == "completed":
+        force_error_max = _finite(metrics.get("force_error_last_max_N"))
+        basis = "last second"
     if force_error_max is None:
         ff = _finite(metrics.get("force_final_N"))
         force_error_max = None if ff is None else abs(ff - F_d)
@@ -160,21 +164,14 @@ def verdict_from_metrics(metrics: dict, scenario, *, force_error_max: float | No
 
 
 def run_verdict(scenario, result, metrics=None) -> Verdict:
-    """Verdicts of one run from its signals: the force over the last second of the run."""
+    """Verdicts of one run: the force over the last second of the run, from the metrics'
+    ``force_error_last_max_N`` (the kernel's accumulator, the same one studies read)."""
     if metrics is None:
         from ..io.scenario import scenario_metrics
 
         metrics = scenario_metrics(scenario, result)
     m = metrics.to_dict() if hasattr(metrics, "to_dict") else dict(metrics)
-    t = np.asarray(result.t, dtype=float)
-    force = np.asarray(result["contact_force"], dtype=float)
-    t_f = float(scenario.sim.duration)
-    T = float(scenario.sim.sample_time)
-    window = t >= (t_f - FORCE_WINDOW_S) - 1e-6 * T
-    err = None
-    if result.success and np.any(window):
-        err = float(np.max(np.abs(force[window] - float(scenario.controller.desired_force))))
-    return verdict_from_metrics(m, scenario, force_error_max=err, basis="last second")
+    return verdict_from_metrics(m, scenario)
 
 
 def summary_fractions(table) -> dict[str, float]:

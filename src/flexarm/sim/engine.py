@@ -27,11 +27,13 @@ from ..plant.model import plant_vector as plant_vector_of
 from .codegen import loop_module
 from . import kernel as K
 from .online_metrics import (
+    FORCE_WINDOW_S,
     M_FD,
     M_LAM,
     M_LAM_INDEX,
     M_TC,
     M_TF,
+    M_TLAST,
     M_TP,
     M_TRAJ,
     M_USAT,
@@ -186,6 +188,7 @@ def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
     t_c, t_p = windows
     mc = np.zeros(NMC)
     mc[M_TC], mc[M_TP], mc[M_TF] = t_c, t_p, settings.duration
+    mc[M_TLAST] = settings.duration - FORCE_WINDOW_S
     mc[M_FD] = float(getattr(controller, "desired_force", 0.0) or 0.0)
     mc[M_LAM] = plant.environment.contact_ratio
     mc[M_LAM_INDEX] = names.index("lambda_hat") if "lambda_hat" in names else -1

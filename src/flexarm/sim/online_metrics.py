@@ -19,13 +19,15 @@ from .._jit import njit
 from ..control.trajectory import NTRAJ, trajectory
 from ..plant.layout import EV_CONTACT, EV_SEPARATION, Y_FE, Y_THT
 
-M_TC, M_TP, M_TF, M_FD, M_LAM, M_LAM_INDEX, M_USAT = range(7)
-M_TRAJ = 7
+M_TC, M_TP, M_TF, M_FD, M_LAM, M_LAM_INDEX, M_USAT, M_TLAST = range(8)
+M_TRAJ = 8
+#: the force is judged over the run's last second (task verdicts): from t_f − this [s]
+FORCE_WINDOW_S = 1.0
 NMC = M_TRAJ + NTRAJ
 
 (A_POS, A_FORCE, A_U, A_UMAX, A_NSAT, A_TCONTACT, A_NSEP, A_FFINAL, A_LAMFINAL, A_SETTLE,
- A_FREEMAX, A_NSAMPLES, A_NFREE) = range(13)
-NMA = 13
+ A_FREEMAX, A_NSAMPLES, A_NFREE, A_FLAST) = range(14)
+NMA = 14
 
 _G = 180.0 / math.pi
 LAMBDA_SETTLE_TOL = 0.01
@@ -38,6 +40,7 @@ def metrics_reset(ma):
     ma[A_TCONTACT] = np.nan
     ma[A_SETTLE] = 0.0
     ma[A_LAMFINAL] = np.nan
+    ma[A_FLAST] = np.nan
 
 
 @njit(cache=True, inline="always")
@@ -61,6 +64,10 @@ def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
     if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
         df = mc[M_FD] - fe
         ma[A_FORCE] += df * df
+    if t >= mc[M_TLAST] - tol and t <= mc[M_TF] + tol:
+        err = abs(fe - mc[M_FD])
+        if np.isnan(ma[A_FLAST]) or err > ma[A_FLAST]:
+            ma[A_FLAST] = err
     if t <= mc[M_TF] + tol:
         ma[A_U] += ua * ua
     ma[A_UMAX] = max(ma[A_UMAX], abs(ua))
@@ -104,7 +111,8 @@ def metrics_from_trace(ma, mc, T, t, thd, tht, fe, u, ua, lam, ev_t, ev_code):
 
 METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
                 "t_contact_s", "n_separations", "force_final_N", "force_error_final_pct",
-                "lambda_hat_final", "lambda_settle_s", "free_tracking_error_max_deg")
+                "lambda_hat_final", "lambda_settle_s", "free_tracking_error_max_deg",
+                "force_error_last_max_N")
 
 
 def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
@@ -131,4 +139,5 @@ def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[s
         "lambda_hat_final": lam_final,
         "lambda_settle_s": ma[A_SETTLE] if settled else float("nan"),
         "free_tracking_error_max_deg": ma[A_FREEMAX] if ma[A_NFREE] > 0 else float("nan"),
+        "force_error_last_max_N": ma[A_FLAST],
     }
