@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
-from .codegen import loop_module, step_reference
+from .codegen import lockstep_module, loop_module, step_reference
 from .engine import choose_substeps, metric_config, sensor_vectors
 from .kernel import I_STATUS, I_TICK, NINFO
 from .online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
@@ -50,7 +50,8 @@ class BatchResult:
 
 def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
                    initials=None, sensors=None, metric_windows=(3.0, 4.5),
-                   parallel: bool = True, threads: int | None = None) -> BatchResult:
+                   parallel: bool = True, threads: int | None = None,
+                   kernel: str = "reference", lanes: int | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
     All controllers must be compiled controllers with one step function (their vectors may differ:
@@ -60,10 +61,16 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     the GIL released (for callers that parallelise themselves, e.g. Dask worker
     threads); ``threads`` caps numba's threads for a parallel batch (default: all).
     Either way every variant's numbers are the same, bit for bit.
+
+    ``kernel``: ``"lockstep"`` runs the variants in blocks of ``lanes`` (default
+    :data:`flexarm.sim.lockstep.LANES`) with the plant's sub-steps vectorised over the
+    block (:mod:`flexarm.sim.lockstep`); ``"reference"`` one variant after another
+    (:func:`flexarm.sim.loop.closed_loop_batch`). Both give the same numbers, bit for bit
+    (tests/sim/test_lockstep.py).
     """
     args = prepare_batch(plants, controllers, settings, initials=initials, sensors=sensors,
                          metric_windows=metric_windows)
-    return run_prepared(args, parallel=parallel, threads=threads)
+    return run_prepared(args, parallel=parallel, threads=threads, kernel=kernel, lanes=lanes)
 
 
 @dataclass(frozen=True)
@@ -86,17 +93,51 @@ class PreparedBatch:
         step = getattr(importlib.import_module(module), name)
         return loop_module(model_named(model), nx, step)
 
+    def lockstep_kernel(self):
+        """The lockstep instance (:mod:`flexarm.sim.lockstep`) of the batch's model and
+        controller."""
+        import importlib
+
+        from ..plant.model import model_named
+
+        model, nx, module, name = self.kernel_key
+        step = getattr(importlib.import_module(module), name)
+        return lockstep_module(model_named(model), nx, step)
+
     def __len__(self) -> int:
         return self.arrays[0].shape[0]
 
 
+KERNELS = ("lockstep", "reference")
+
+
 def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
-                 threads: int | None = None) -> BatchResult:
-    """Run a :class:`PreparedBatch` in the compiled kernel; the arrays are not modified."""
+                 threads: int | None = None, kernel: str = "reference",
+                 lanes: int | None = None) -> BatchResult:
+    """Run a :class:`PreparedBatch` in the compiled kernel; the arrays are not modified.
+
+    ``kernel`` and ``lanes``: see :func:`simulate_batch`."""
     import numba
 
     (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
-    kernel = batch.kernel()
+    if kernel not in KERNELS:
+        raise ParameterError(f"simulate_batch: kernel = {kernel!r}; valid: "
+                             f"{', '.join(map(repr, KERNELS))}")
+    if kernel == "lockstep":
+        lock = batch.lockstep_kernel()
+        lanes = lock.LANES if lanes is None else lanes
+        if not (isinstance(lanes, int) and 1 <= lanes <= lock.LANES):
+            raise ParameterError(f"simulate_batch: lanes = {lanes!r}; valid: an integer, "
+                                 f"1 ≤ lanes ≤ {lock.LANES}")
+
+        def batch_parallel(*a):
+            lock.lockstep_batch(*a, lanes)
+
+        def batch_serial(*a):
+            lock.lockstep_batch_serial(*a, lanes)
+    else:
+        ref = batch.kernel()
+        batch_parallel, batch_serial = ref.closed_loop_batch, ref.closed_loop_batch_serial
     nvar = P.shape[0]
     MA = np.zeros((nvar, NMA))
     INFO = np.zeros((nvar, NINFO), dtype=np.int64)
@@ -109,14 +150,14 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         try:
-            kernel.closed_loop_batch(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC,
-                                     n_int, MA, INFO, XEND)
+            batch_parallel(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA,
+                           INFO, XEND)
         finally:
             if threads is not None:
                 numba.set_num_threads(before)
     else:
-        kernel.closed_loop_batch_serial(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE,
-                                        MC, n_int, MA, INFO, XEND)
+        batch_serial(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA, INFO,
+                     XEND)
     rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
     metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
     status = np.array(LABELS)[INFO[:, I_STATUS]]

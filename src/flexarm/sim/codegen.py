@@ -1,12 +1,13 @@
 """Instances of the loop templates for a link model and a compiled controller.
 
-:mod:`flexarm.sim.advance` (the integrator over a link model's hooks) and
+:mod:`flexarm.sim.advance` (the integrator over a link model's hooks),
 :mod:`flexarm.sim.loop` (the closed loop and its batches over an advance and a controller
-step) are each written once, as ordinary modules bound to the lumped model and the hold
-controller. For another pair, this module writes a copy whose block of hook imports
-names that model and that step, into flexarm's cache directory, and imports it: numba
-then compiles each instance with the hooks inlined (specialised at compile time, no
-dispatch on kinds) and caches it on disk like any module.
+step) and :mod:`flexarm.sim.lockstep` (the same batch in blocks of lanes) are each written
+once, as ordinary modules bound to the lumped model and the hold controller. For another
+pair, this module writes a copy whose block of hook imports names that model and that
+step, into flexarm's cache directory, and imports it: numba then compiles each instance
+with the hooks inlined (specialised at compile time, no dispatch on kinds) and caches it
+on disk like any module.
 
 The file name holds a hash of the generated text and of the hook modules' sources, so an
 edit to a user's controller or model module gives a fresh instance (and a fresh numba
@@ -29,6 +30,7 @@ from types import ModuleType
 from .._atomic import atomic_write
 from .._jit import generated_dir
 from . import advance as _advance_template
+from . import lockstep as _lockstep_template
 from . import loop as _loop_template
 
 _BEGIN = "# --- hooks: flexarm.sim.codegen replaces the lines from here to the end marker ---"
@@ -138,5 +140,26 @@ def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
         mod = _instantiate(_loop_template, hooks,
                            [_source_of(model), _source_of(sys.modules[module])],
                            f"loop_{model.__name__.rsplit('.', 1)[-1]}_{name}")
+    _INSTANCES[key] = mod
+    return mod
+
+
+def lockstep_module(model: ModuleType, nx: int, step) -> ModuleType:
+    """The :mod:`flexarm.sim.lockstep` instance (the lockstep batch kernel) for link model
+    ``model`` (``nx`` slots) and the compiled controller step ``step``: the same hooks as
+    :func:`loop_module`'s instance."""
+    module, name = step_reference(step)
+    key = ("lockstep", model.__name__, nx, module, name)
+    if key in _INSTANCES:
+        return _INSTANCES[key]
+    adv = advance_module(model, nx)
+    if adv is _advance_template and step is _lockstep_template.controller_step:
+        mod = _lockstep_template
+    else:
+        hooks = (f"import {adv.__name__} as plant\n"
+                 f"from {module} import {name} as controller_step\n")
+        mod = _instantiate(_lockstep_template, hooks,
+                           [_source_of(model), _source_of(sys.modules[module])],
+                           f"lockstep_{model.__name__.rsplit('.', 1)[-1]}_{name}")
     _INSTANCES[key] = mod
     return mod
