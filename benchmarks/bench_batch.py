@@ -7,13 +7,20 @@ the nominal (the controller keeps the nominal model), all in one process:
 * single-run loop: :func:`flexarm.sim.engine.simulate` per variant (full traces), as a
   user would loop; also the kernel alone per run (``simulate_batch`` of one variant);
 * batch: :func:`flexarm.sim.batch.simulate_batch` of N = 1000 and 10000 variants on all
-  cores, split into its Python preparation and the compiled kernel; and on one thread;
+  cores, split into its Python preparation and the compiled kernel, with the lockstep
+  kernel (issue 10, :mod:`flexarm.sim.lockstep`) and the per-variant reference kernel in
+  the same run (their ratio is the result; wall-clock numbers on a shared machine are
+  noisy); and on one thread;
 * the same batch with a PD controller (no fictitious arm, no APIDSMC): the plant's share;
 * a floating-point operation count per run (counted in the code, see :data:`FLOPS`) and
   the machine's measured flop rate (an FMA loop), to say how close the kernel comes.
 
-Target from issue 4: ≥ 2000 full paper-loop runs/s on 2 cores. This is a plain script:
-it prints ratios and rates, it never fails a test suite on wall-clock time::
+Target from issues 4 and 10: ≥ 2000 full paper-loop runs/s on 2 cores, ≥ 5× the
+per-variant kernel. This is a plain script: it prints ratios and rates, it never fails a
+test suite on wall-clock time. Its last line is one JSON object: ``runs_per_s`` (lockstep
+kernel, largest N), ``runs_per_s_reference`` (per-variant kernel, same N, same run),
+``ratio``, ``N``, ``threads``, ``flop_fraction`` (of the measured array-FMA rate, the
+attainable flop limit) and ``flop_fraction_peak`` (of the nominal peak)::
 
     python benchmarks/bench_batch.py [--sizes 1000 10000] [--single 50]
 """
@@ -21,6 +28,7 @@ it prints ratios and rates, it never fails a test suite on wall-clock time::
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
@@ -69,8 +77,9 @@ def flops_per_tick(nsub: int, fict_sub: float) -> float:
     return plant + fict + FLOPS["controller"] + FLOPS["loop"]
 
 
-#: Zen 4 (this machine's AMD EPYC, family 25): 2 FMA pipes × 256 bit = 16 double flops per
-#: cycle per core; the clock taken as the TSC's nominal 2.6 GHz (BogoMIPS / 2)
+#: 2 FMA pipes × 256 bit = 16 double flops per cycle per core (what LLVM uses here: the
+#: lane loop is vectorised 4 doubles wide; this machine reports an AVX-512 Intel Xeon, whose
+#: 512-bit peak would be twice this); the clock taken as the TSC's nominal 2.6 GHz
 PEAK_FLOPS_PER_CYCLE = 16
 NOMINAL_GHZ = 2.6
 
@@ -176,7 +185,7 @@ def main() -> int:
 
     from flexarm.control.pd import PDController
     from flexarm.control.trajectory import PaperTrajectory
-    from flexarm.estimation.fictitious_arm import fict_substeps
+    from flexarm.estimation.fictitious_arm import fict_matrix_inverse, fict_substeps
     from flexarm.io.scenario import load_scenario
     from flexarm.plant.model import plant_vector
     from flexarm.sim.batch import prepare_batch, run_prepared, simulate_batch
@@ -208,7 +217,7 @@ def main() -> int:
     single = args.single / (time.perf_counter() - t0)
     t0 = time.perf_counter()
     for pl in plants[: args.single]:
-        simulate_batch([pl], ctrl, sim, parallel=False)
+        simulate_batch([pl], ctrl, sim, parallel=False, kernel="reference")
     kernel_single = args.single / (time.perf_counter() - t0)
     print(f"single-run loop (simulate, traces): {single:8.1f} runs/s  "
           f"({1e3 / single:.2f} ms/run)")
@@ -216,41 +225,69 @@ def main() -> int:
           f"({1e3 / kernel_single:.2f} ms/run)")
 
     rates = {}
+    rates_ref = {}
     for n in args.sizes:
         t0 = time.perf_counter()
         prep = prepare_batch(plants[:n], ctrl, sim)
         t_prep = time.perf_counter() - t0
         t0 = time.perf_counter()
-        res = run_prepared(prep)
+        ref = run_prepared(prep, kernel="reference")
+        t_ref = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = run_prepared(prep, kernel="lockstep")
         t_kern = time.perf_counter() - t0
         ok = int(np.sum(res.status == "completed"))
+        same = all(np.array_equal(res.metrics[k], ref.metrics[k], equal_nan=True)
+                   for k in res.metrics) and bool(np.all(res.status == ref.status))
         total = n / (t_prep + t_kern)
-        rates[n] = total
-        print(f"batch N = {n:5d}: {total:8.1f} runs/s overall (prepare {t_prep:.2f} s, kernel "
-              f"{t_kern:.2f} s = {n / t_kern:.1f} runs/s), {ok}/{n} completed; "
-              f"× {total / single:.2f} the single-run loop, × {n / t_kern / kernel_single:.2f} "
+        rates[n] = n / t_kern
+        rates_ref[n] = n / t_ref
+        print(f"batch N = {n:5d}: lockstep kernel {n / t_kern:8.1f} runs/s, reference kernel "
+              f"{n / t_ref:8.1f} runs/s (same run) → × {t_ref / t_kern:.2f}; "
+              f"{'bit for bit equal' if same else 'DIFFERENT'}; {ok}/{n} completed; "
+              f"overall with prepare ({t_prep:.2f} s) {total:.1f} runs/s; lockstep × "
+              f"{total / single:.2f} the single-run loop, × {n / t_kern / kernel_single:.2f} "
               "the single kernel")
     n1 = min(args.sizes)
     prep = prepare_batch(plants[:n1], ctrl, sim)
     t0 = time.perf_counter()
-    run_prepared(prep, threads=1)
+    run_prepared(prep, threads=1, kernel="lockstep")
     one_thread = n1 / (time.perf_counter() - t0)
-    print(f"batch N = {n1} on 1 thread: {one_thread:.1f} runs/s (kernel); "
-          f"{threads} threads give × {rates[n1] / one_thread:.2f} overall")
+    t0 = time.perf_counter()
+    run_prepared(prep, threads=1, kernel="reference")
+    one_thread_ref = n1 / (time.perf_counter() - t0)
+    print(f"batch N = {n1} on 1 thread: lockstep {one_thread:.1f} runs/s, reference "
+          f"{one_thread_ref:.1f} runs/s (× {one_thread / one_thread_ref:.2f}); {threads} "
+          f"threads give × {rates[n1] / one_thread:.2f} (lockstep)")
 
     pd_ctrl = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory())
-    simulate_batch(plants[:2], pd_ctrl, sim)
+    simulate_batch(plants[:2], pd_ctrl, sim, kernel="lockstep")
+    simulate_batch(plants[:2], pd_ctrl, sim, kernel="reference")
     prep = prepare_batch(plants[:n1], pd_ctrl, sim)
     t0 = time.perf_counter()
-    run_prepared(prep)
+    run_prepared(prep, kernel="lockstep")
     pd_rate = n1 / (time.perf_counter() - t0)
-    print(f"same batch with a PD controller (plant only): {pd_rate:.1f} runs/s (kernel)")
+    t0 = time.perf_counter()
+    run_prepared(prep, kernel="reference")
+    pd_ref = n1 / (time.perf_counter() - t0)
+    print(f"same batch with a PD controller (the plant's share): lockstep {pd_rate:.1f} runs/s, "
+          f"reference {pd_ref:.1f} runs/s (× {pd_rate / pd_ref:.2f})")
+    # per lane and sample, lockstep, all threads: with PD ≈ plant + loop; APIDSMC adds the
+    # controller (Blocks II–IV and the fictitious arm, called per lane, scalar)
+    us_pd = 1e6 * threads / pd_rate / (sim.n_ticks + 1)
+    us_apid = 1e6 * threads / rates[n1] / (sim.n_ticks + 1)
+    print(f"lockstep, µs per lane and sample per thread: with PD {us_pd:.3f} (plant sub-steps "
+          f"vectorised + loop), with APIDSMC {us_apid:.3f} → the paper controller "
+          f"{us_apid - us_pd:.3f} µs = {100 * (us_apid - us_pd) / us_apid:.0f} % of the "
+          "lockstep sample")
 
     p = plant_vector(s.plant)
     nsub = choose_substeps(p, sim)
     pn = p  # the nominal plant is the paper plant
-    f_free = fict_substeps(pn, ctrl.initial_contact_ratio, sim.sample_time)
-    f_cont = fict_substeps(pn, s.plant.environment.contact_ratio, sim.sample_time)
+    f_free = fict_substeps(pn, ctrl.initial_contact_ratio, sim.sample_time,
+                           fict_matrix_inverse(pn, ctrl.initial_contact_ratio))
+    lam_c = s.plant.environment.contact_ratio
+    f_cont = fict_substeps(pn, lam_c, sim.sample_time, fict_matrix_inverse(pn, lam_c))
     t_c = 3.0
     fict_sub = (t_c * f_free + (sim.duration - t_c) * f_cont) / sim.duration
     per_tick = flops_per_tick(nsub, fict_sub)
@@ -284,12 +321,20 @@ def main() -> int:
     met = best >= TARGET_RUNS_PER_S
     print(f"target ≥ {TARGET_RUNS_PER_S:g} runs/s on 2 cores: {'MET' if met else 'NOT MET'} "
           f"({best:.0f} runs/s, {best / TARGET_RUNS_PER_S:.1%} of the target)")
+    n_big = max(args.sizes)
+    print(json.dumps({"runs_per_s": round(rates[n_big], 1),
+                      "runs_per_s_reference": round(rates_ref[n_big], 1),
+                      "ratio": round(rates[n_big] / rates_ref[n_big], 3), "N": n_big,
+                      "threads": threads,
+                      "flop_fraction": round(rates[n_big] * per_run / 1e9 / vec, 4),
+                      "flop_fraction_peak": round(rates[n_big] * per_run / 1e9 / peak, 4)}))
     return 0
 
 
 def _warm(simulate_batch, plants, ctrl, sim) -> bool:
-    simulate_batch(plants[:2], ctrl, sim)  # JIT / cache load
-    simulate_batch(plants[:1], ctrl, sim, parallel=False)
+    for kernel in ("lockstep", "reference"):  # JIT / cache load
+        simulate_batch(plants[:2], ctrl, sim, kernel=kernel)
+        simulate_batch(plants[:1], ctrl, sim, parallel=False, kernel=kernel)
     return True
 
 

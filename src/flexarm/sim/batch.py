@@ -1,10 +1,12 @@
 """Batches of closed-loop runs in one compiled, parallel kernel (numba ``prange``).
 
-Each variant is a full run of :func:`flexarm.sim.kernel.closed_loop` — the very
-same code as a single run — without traces: only the in-kernel metrics
-(:mod:`flexarm.sim.online_metrics`), the status and the final state are kept.
-Variants are spread over the cores; a diverged or failed variant is an outcome
-recorded in its row, never an exception.
+Each variant is a full closed-loop run without traces: only the in-kernel metrics
+(:mod:`flexarm.sim.online_metrics`), the status and the final state are kept. By default
+the variants run in lockstep blocks (:mod:`flexarm.sim.lockstep`, the plant's sub-steps
+vectorised over a block); ``kernel="reference"`` runs each as the single-run loop
+(:func:`flexarm.sim.loop.closed_loop`) — the same numbers, bit for bit. Blocks or
+variants are spread over the cores; a diverged or failed variant is an outcome recorded
+in its row, never an exception.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ class BatchResult:
 def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
                    initials=None, sensors=None, metric_windows=(3.0, 4.5),
                    parallel: bool = True, threads: int | None = None,
-                   kernel: str = "reference", lanes: int | None = None) -> BatchResult:
+                   kernel: str = "lockstep", lanes: int | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
     All controllers must be compiled controllers with one step function (their vectors may differ:
@@ -62,10 +64,11 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     threads); ``threads`` caps numba's threads for a parallel batch (default: all).
     Either way every variant's numbers are the same, bit for bit.
 
-    ``kernel``: ``"lockstep"`` runs the variants in blocks of ``lanes`` (default
-    :data:`flexarm.sim.lockstep.LANES`) with the plant's sub-steps vectorised over the
-    block (:mod:`flexarm.sim.lockstep`); ``"reference"`` one variant after another
-    (:func:`flexarm.sim.loop.closed_loop_batch`). Both give the same numbers, bit for bit
+    ``kernel``: ``"lockstep"`` (the default) runs the variants in blocks of ``lanes``
+    (1 ≤ lanes ≤ :data:`flexarm.sim.lockstep.LANES`, default that) with the plant's
+    sub-steps vectorised over the block (:mod:`flexarm.sim.lockstep`); ``"reference"``
+    one variant after another (:func:`flexarm.sim.loop.closed_loop_batch`, the single-run
+    kernel per variant). Both give the same numbers, bit for bit
     (tests/sim/test_lockstep.py).
     """
     args = prepare_batch(plants, controllers, settings, initials=initials, sensors=sensors,
@@ -112,7 +115,7 @@ KERNELS = ("lockstep", "reference")
 
 
 def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
-                 threads: int | None = None, kernel: str = "reference",
+                 threads: int | None = None, kernel: str = "lockstep",
                  lanes: int | None = None) -> BatchResult:
     """Run a :class:`PreparedBatch` in the compiled kernel; the arrays are not modified.
 
