@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import typer
 
-from . import compare, info, paper, run, stability, studies
+from . import compare, info, paper, run, stability, studies, tune
 from ._common import _QUIET, _VERBOSE
 
 app = typer.Typer(
@@ -56,6 +56,6 @@ for _name, _command in (("run", run.run), ("show", run.show), ("validate", run.v
                         ("list", info.list_), ("table3", paper.table3),
                         ("stability", stability.stability_), ("replay", run.replay_),
                         ("report", paper.report_), ("versions", info.versions_),
-                        ("compare", compare.compare_)):
+                        ("compare", compare.compare_), ("tune", tune.tune_)):
     app.command(_name)(_command)
 studies.register(app)

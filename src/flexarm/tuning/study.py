@@ -204,7 +204,7 @@ def completed(study) -> list:
 
 
 def run_tune(problem: TuneProblem, directory, trials: int, *,
-             on_trial: Callable[[int, int], None] | None = None,
+             on_trial: Callable[[Any, int, int], None] | None = None,
              threads: int | None = None):
     """Run (or resume) the study until it holds ``trials`` completed trials; returns it."""
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) \
@@ -226,5 +226,5 @@ def run_tune(problem: TuneProblem, directory, trials: int, *,
     while len(completed(study)) < trials:
         study.optimize(objective, n_trials=1, catch=())
         if on_trial is not None:
-            on_trial(len(completed(study)), trials)
+            on_trial(study, len(completed(study)), trials)
     return study

@@ -1,0 +1,123 @@
+"""``flexarm tune``: search a scenario's gains with Optuna's CMA-ES (flexarm.tuning)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from ._common import EXIT_BAD_INPUT, _QUIET, _SET, _VERBOSE, _console, _errors, _Exit, _load
+from ._common import _quiet
+
+
+def tune_(
+    scenario: str = typer.Argument(..., help="A shipped scenario name or a .toml file."),
+    param: list[str] | None = typer.Option(
+        None, "--param", "-p", metavar="KEY=LOW:HIGH[:log|:int] | KEY=A,B",
+        help="A searched scenario key, e.g. controller.k_s=0.01:10:log. Repeatable."),
+    objective: str | None = typer.Option(
+        None, "--objective", metavar="EXPR", help="Metrics, numbers, + - * / **, max/min/abs, "
+        "e.g. 'e_p_deg+0.1*rmsv_V' (default e_p_deg + e_f_N/20)."),
+    dist: list[str] | None = typer.Option(
+        None, "--dist", metavar="KEY=DIST", help="Robust over Monte Carlo samples of the true "
+        "plant, as flexarm mc: plant.link.tip_mass=rel(50%). Repeatable."),
+    robust_samples: int = typer.Option(0, "--robust-samples", min=0, metavar="N",
+                                       help="Samples of --dist (seeded by --seed)."),
+    corners: str | None = typer.Option(
+        None, "--corners", metavar="SET", help="Robust over the corners of the paper's studies: "
+        "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor."),
+    robust: str = typer.Option("worst", "--robust", help="Aggregate: worst, cvar90, mean."),
+    max_saturation: float | None = typer.Option(
+        None, "--max-saturation", metavar="S", min=0.0,
+        help="Infeasible when a run is at ±u_sat longer than S seconds."),
+    max_force_error: float | None = typer.Option(
+        None, "--max-force-error", metavar="P", min=0.0,
+        help="Infeasible when a run's final force is more than P % off F_d."),
+    recipe: str | None = typer.Option(None, "--recipe", help="A shipped problem: paper-claims "
+                                      "(its options are defaults; yours override them)."),
+    trials: int = typer.Option(20, "--trials", "-n", min=1, help="Completed trials wanted "
+                               "(a rerun resumes and only runs the missing ones)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the sampler and --dist."),
+    output: Path = typer.Option(..., "--output", "-o", metavar="DIR",
+                                help="The study (tune.db) and its outputs."),
+    set_: list[str] | None = _SET,
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    verbose: bool = _VERBOSE,
+    quiet: bool = _QUIET,
+):
+    """Tune a scenario's gains, optionally robust over perturbed plants (resumable)."""
+    with _errors(verbose):
+        try:
+            import optuna  # noqa: F401
+        except ImportError:
+            raise _Exit(EXIT_BAD_INPUT, "flexarm tune needs Optuna and cmaes: pip install "
+                        "'flexarm[tune]'") from None
+        from ..sim.batch import METRIC_NAMES
+        from ..tuning.expr import parse_objective
+        from ..tuning.outputs import summary, write_outputs
+        from ..tuning.recipes import recipe as get_recipe
+        from ..tuning.robust import AGGREGATES, uncertainty_set
+        from ..tuning.space import check_space, parse_param
+        from ..tuning.study import TuneProblem, completed, run_tune
+
+        quiet = _quiet(quiet)
+        r = get_recipe(recipe) if recipe else {}
+        if robust not in AGGREGATES:
+            raise _Exit(EXIT_BAD_INPUT, f"--robust {robust!r}: valid values are "
+                        f"{', '.join(AGGREGATES)}")
+        s = _load(scenario, set_)
+        params = [parse_param(p) for p in (param or r.get("params", []))]
+        baseline = check_space(s, params)
+        obj = parse_objective(objective or r.get("objective", "e_p_deg + e_f_N/20"),
+                              METRIC_NAMES)
+        variants = uncertainty_set(s, dists=list(dist or ()), samples=robust_samples, seed=seed,
+                                   corners=corners or r.get("corners"))
+        problem = TuneProblem(
+            base=s, params=tuple(params), objective=obj, variants=tuple(variants),
+            robust=robust, seed=seed, baseline=baseline,
+            max_saturation=max_saturation if max_saturation is not None
+            else r.get("max_saturation"),
+            max_force_error=max_force_error if max_force_error is not None
+            else r.get("max_force_error"))
+        err = _console(stderr=True)
+        if quiet:
+            study = run_tune(problem, output, trials)
+        else:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+            with Progress("tune", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          "[dim]{task.description}", console=err, transient=True) as bar:
+                task = bar.add_task("", total=trials)
+
+                def on_trial(st, done: int, total: int):
+                    bar.update(task, completed=done, description=_best_text(st))
+
+                study = run_tune(problem, output, trials, on_trial=on_trial)
+        done = completed(study)
+        written = write_outputs(problem, done, output)
+        payload = summary(problem, done)
+        if as_json:
+            typer.echo(json.dumps(payload))
+        else:
+            con = _console()
+            con.print(f"{payload['n_trials']} trials ({payload['n_feasible']} feasible), "
+                      f"{len(variants)} runs each; objective {obj.text}"
+                      + (f", {robust} over {len(variants) - 1} perturbed plants"
+                         if len(variants) > 1 else ""), markup=False)
+            con.print(f"scenario's own gains: {payload['baseline_value']!r}"
+                      f"{'' if payload['baseline_feasible'] else ' (infeasible)'}", markup=False)
+            con.print(f"best (trial {payload['best_trial']}): {payload['best_value']!r}"
+                      f"{'' if payload['best_feasible'] else ' (infeasible)'}", markup=False)
+            for k, v in payload["best_params"].items():
+                con.print(f"  {k} = {v!r}   (was {payload['baseline_params'][k]!r})",
+                          markup=False)
+            if not quiet:
+                con.print("wrote: " + ", ".join(map(str, written)), markup=False)
+
+
+def _best_text(study) -> str:
+    try:
+        return f"best {study.best_value:.4g}"
+    except ValueError:
+        return ""
