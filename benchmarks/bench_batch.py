@@ -8,7 +8,7 @@ the nominal (the controller keeps the nominal model), all in one process:
   user would loop; also the kernel alone per run (``simulate_batch`` of one variant);
 * batch: :func:`flexarm.sim.batch.simulate_batch` of N = 1000 and 10000 variants on all
   cores, split into its Python preparation and the compiled kernel, with the lockstep
-  kernel (issue 10, :mod:`flexarm.sim.lockstep`) and the per-variant reference kernel in
+  kernel (issue 10, :mod:`flexarm.sim._lockstep`) and the per-variant reference kernel in
   the same run (their ratio is the result; wall-clock numbers on a shared machine are
   noisy); and on one thread;
 * the same batch with a PD controller (no fictitious arm, no APIDSMC): the plant's share;
@@ -38,7 +38,7 @@ TARGET_RUNS_PER_S = 2000.0
 
 #: floating-point operations (+ − × ÷, each 1; comparisons and abs not counted), counted
 #: by reading the code of plant/lumped.py, sim/integrate.py, estimation/fictitious_arm.py,
-#: control/apidsmc.py, control/impedance.py, sim/online_metrics.py (contact mode, the
+#: control/apidsmc.py, control/impedance.py, sim/_online_metrics.py (contact mode, the
 #: mode of 70 % of the paper run; free motion is a few % cheaper)
 FLOPS = {
     # lumped.link_contact_minv (measurement, fict_outputs): l3 (3), k2 (2), dc (3), n1 (7),

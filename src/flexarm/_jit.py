@@ -2,7 +2,7 @@
 
 numba keys its on-disk cache on the source file of each function only, so a change in
 a function it calls from another module would silently reuse old machine code. flexarm
-therefore caches its own functions (and the loops it generates, :mod:`flexarm.sim.codegen`)
+therefore caches its own functions (and the loops it generates, :mod:`flexarm.sim._codegen`)
 under a directory named by a hash of all of its sources: any edit, upgrade or reinstall
 gets a fresh cache and an unchanged package never compiles twice.
 
@@ -52,7 +52,7 @@ def cache_dir() -> Path:
 
 
 def generated_dir() -> Path:
-    """Where the generated loop modules (:mod:`flexarm.sim.codegen`) are written."""
+    """Where the generated loop modules (:mod:`flexarm.sim._codegen`) are written."""
     return cache_dir() / "generated"
 
 

@@ -13,7 +13,7 @@ from flexarm.analysis.metrics import TABLE_III, PaperMetrics, paper_metrics
 from flexarm.control.trajectory import PaperTrajectory
 from flexarm.errors import ParameterError
 from flexarm.params import SimSettings, plant_preset
-from flexarm.sim.kernel import SIGNALS
+from flexarm.sim._kernel import SIGNALS
 from flexarm.sim.result import Event, SimulationResult
 
 T = 0.1

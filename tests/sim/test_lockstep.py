@@ -1,5 +1,5 @@
-"""The lockstep batch kernel (sim/lockstep.py) equals the per-variant reference kernel
-(sim/loop.py closed_loop_batch) bit for bit: every accumulated metric, the status, the
+"""The lockstep batch kernel (sim/_lockstep.py) equals the per-variant reference kernel
+(sim/_loop.py closed_loop_batch) bit for bit: every accumulated metric, the status, the
 event counts, the mode and the final state of every variant, for block sizes that do not
 divide the batch, on nominal, perturbed (m, J, v ± 5 %), no-DO, saturating, diverging
 and beam variants (and a PD controller).
@@ -23,8 +23,8 @@ from flexarm.errors import ParameterError
 from flexarm.io.scenario import load_scenario
 from flexarm.params import InitialState, SimSettings, plant_preset
 from flexarm.sim.batch import prepare_batch, run_prepared, simulate_batch
-from flexarm.sim.kernel import I_EV_LOST, I_NEV, I_STATUS, I_TICK, NINFO
-from flexarm.sim.online_metrics import NMA
+from flexarm.sim._kernel import I_EV_LOST, I_NEV, I_STATUS, I_TICK, NINFO
+from flexarm.sim._online_metrics import NMA
 
 SIM = SimSettings(duration=5.0)  # contact at ≈ 3 s, the force window [4.5, 5] s
 

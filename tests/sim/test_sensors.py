@@ -1,4 +1,4 @@
-"""Sensing and actuation realism (params.SensorParams, sim/kernel.py ``sense``), one option each.
+"""Sensing and actuation realism (params.SensorParams, sim/_kernel.py ``sense``), one option each.
 
 What the controller sees is recorded by a Python controller on the Python loop (the
 kernel's own per-sample pieces) and, where a compiled controller logs it, on the

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..sim.online_metrics import LAMBDA_SETTLE_TOL  # noqa: F401  (|λ̂ − λ| ≤ it: settled)
+from ..sim._online_metrics import LAMBDA_SETTLE_TOL  # noqa: F401  (|λ̂ − λ| ≤ it: settled)
 
 #: Table III of the paper, read as (e_p [deg], e_f [N], RMSE, RMSV [V]) as spec §6 says
 #: (the printed header "RMSE RMSV e_f e_p" is garbled: e_p + e_f = RMSE only in this order).
@@ -159,7 +159,7 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
                                  f"({type(result.controller).__name__}) has none")
     F_d = float(desired_force)
 
-    from ..sim import online_metrics as om
+    from ..sim import _online_metrics as om
     from ..sim.engine import event_arrays
 
     if not math.isfinite(T):

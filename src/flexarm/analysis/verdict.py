@@ -8,7 +8,7 @@ verdict (field)    passes when
 ================== ======================================================================
 contact_made       the arm touched the surface (a contact event; its time is reported)
 force_regulated    |F_e − F_d| ≤ max(10 % of |F_d|, 0.1 N) at every sample of the last
-                   second of the run (``flexarm.sim.online_metrics.FORCE_WINDOW_S``,
+                   second of the run (``flexarm.sim._online_metrics.FORCE_WINDOW_S``,
                    accumulated in the kernel: single runs and study rows alike); a run
                    that did not complete is judged on F_e at its end
                    (``force_basis = "final sample"``)

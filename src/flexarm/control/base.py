@@ -6,7 +6,7 @@
   as ``flexarm.plant.layout.Y_*``, its parameter vector cp, its state vector cs (updated in
   place), a row ``out`` for its logged internals; it returns the commanded voltage before
   saturation) and supplies its parameter and initial-state vectors. The kernel is
-  specialised for that step at compile time (:mod:`flexarm.sim.codegen`): no registry of
+  specialised for that step at compile time (:mod:`flexarm.sim._codegen`): no registry of
   kinds, no package file to edit. Internals are declared with names and units.
 * A **Python controller** is any object with ``step(k, t, m) -> u``, an optional
   ``reset()`` called before a run and an optional ``internal_names`` tuple with

@@ -6,8 +6,8 @@ A link model is a module that supplies the compiled hooks of
 (the common event codes of :mod:`flexarm.plant.layout`), ``NAME``, ``KIND`` (the code in
 the plant vector's kind slot) and the Python-side ``plant_array``, ``with_derived``,
 ``initial_state`` and ``state_size``. The integrator and the closed loop are written once
-over the hooks (:mod:`flexarm.sim.advance`, :mod:`flexarm.sim.loop`) and instantiated per
-model by :mod:`flexarm.sim.codegen`.
+over the hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`) and instantiated per
+model by :mod:`flexarm.sim._codegen`.
 
 Adding a model: write its module, add one line to :data:`LINK_MODELS`.
 """
@@ -55,8 +55,8 @@ def state_size(p: np.ndarray) -> int:
 
 
 def compiled(p: np.ndarray) -> ModuleType:
-    """The compiled integrator instance (:mod:`flexarm.sim.advance`) of p's link model."""
-    from ..sim.codegen import advance_module
+    """The compiled integrator instance (:mod:`flexarm.sim._advance`) of p's link model."""
+    from ..sim._codegen import advance_module
 
     return advance_module(model_of(p), state_size(p))
 

@@ -1,10 +1,10 @@
 """Batches of closed-loop runs in one compiled, parallel kernel (numba ``prange``).
 
 Each variant is a full closed-loop run without traces: only the in-kernel metrics
-(:mod:`flexarm.sim.online_metrics`), the status and the final state are kept. By default
-the variants run in lockstep blocks (:mod:`flexarm.sim.lockstep`, the plant's sub-steps
+(:mod:`flexarm.sim._online_metrics`), the status and the final state are kept. By default
+the variants run in lockstep blocks (:mod:`flexarm.sim._lockstep`, the plant's sub-steps
 vectorised over a block); ``kernel="reference"`` runs each as the single-run loop
-(:func:`flexarm.sim.loop.closed_loop`) — the same numbers, bit for bit. Blocks or
+(:func:`flexarm.sim._loop.closed_loop`) — the same numbers, bit for bit. Blocks or
 variants are spread over the cores; a diverged or failed variant is an outcome recorded
 in its row, never an exception.
 """
@@ -18,10 +18,10 @@ import numpy as np
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
-from .codegen import lockstep_module, loop_module, step_reference
+from ._codegen import lockstep_module, loop_module, step_reference
 from .engine import choose_substeps, metric_config, sensor_vectors
-from .kernel import I_STATUS, I_TICK, NINFO
-from .online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
+from ._kernel import I_STATUS, I_TICK, NINFO
+from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
 from .status import LABELS
 
 @dataclass(frozen=True)
@@ -65,9 +65,9 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     Either way every variant's numbers are the same, bit for bit.
 
     ``kernel``: ``"lockstep"`` (the default) runs the variants in blocks of ``lanes``
-    (1 ≤ lanes ≤ :data:`flexarm.sim.lockstep.LANES`, default that) with the plant's
-    sub-steps vectorised over the block (:mod:`flexarm.sim.lockstep`); ``"reference"``
-    one variant after another (:func:`flexarm.sim.loop.closed_loop_batch`, the single-run
+    (1 ≤ lanes ≤ :data:`flexarm.sim._lockstep.LANES`, default that) with the plant's
+    sub-steps vectorised over the block (:mod:`flexarm.sim._lockstep`); ``"reference"``
+    one variant after another (:func:`flexarm.sim._loop.closed_loop_batch`, the single-run
     kernel per variant). Both give the same numbers, bit for bit
     (tests/sim/test_lockstep.py).
     """
@@ -87,7 +87,7 @@ class PreparedBatch:
     kernel_key: tuple = ()
 
     def kernel(self):
-        """The loop instance (:mod:`flexarm.sim.loop`) of the batch's model and controller."""
+        """The loop instance (:mod:`flexarm.sim._loop`) of the batch's model and controller."""
         import importlib
 
         from ..plant.model import model_named
@@ -97,7 +97,7 @@ class PreparedBatch:
         return loop_module(model_named(model), nx, step)
 
     def lockstep_kernel(self):
-        """The lockstep instance (:mod:`flexarm.sim.lockstep`) of the batch's model and
+        """The lockstep instance (:mod:`flexarm.sim._lockstep`) of the batch's model and
         controller."""
         import importlib
 

@@ -110,7 +110,7 @@ def memory_limit() -> int:
 
 def log_bytes(settings, controller=None) -> int:
     """Bytes of the float64 log of a run: samples × (signals + controller internals)."""
-    from .kernel import SIGNALS
+    from ._kernel import SIGNALS
 
     columns = len(SIGNALS) + len(getattr(controller, "internal_names", ()) or ())
     return (int(settings.n_ticks) + 1) * columns * 8

@@ -24,9 +24,9 @@ from ..plant.layout import EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, N
 from ..plant.model import compiled as compiled_plant
 from ..plant.model import fastest_rate, initial_state, model_of, with_derived
 from ..plant.model import plant_vector as plant_vector_of
-from .codegen import loop_module
-from . import kernel as K
-from .online_metrics import (
+from ._codegen import loop_module
+from . import _kernel as K
+from ._online_metrics import (
     FORCE_WINDOW_S,
     M_FD,
     M_LAM,

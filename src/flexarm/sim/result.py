@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..plant.layout import EVENT_NAMES
-from .kernel import SIGNALS
+from ._kernel import SIGNALS
 from .status import Status
 
 
@@ -45,7 +45,7 @@ class SimulationResult:
     final_state: np.ndarray
     events_lost: int = 0
     sensors: Any = None
-    #: metrics accumulated inside the kernel (:mod:`flexarm.sim.online_metrics`, A_* slots)
+    #: metrics accumulated inside the kernel (:mod:`flexarm.sim._online_metrics`, A_* slots)
     kernel_metrics: Any = None
     #: units and long names of the controller internals, as the controller declares them
     internal_units: dict[str, tuple[str, str]] = field(default_factory=dict)

@@ -158,7 +158,7 @@ def _chunk_traces(scenarios, start: int):
             data.setdefault(name, []).append(col)
     if not runs:
         return None
-    from ..sim.kernel import SIGNALS
+    from ..sim._kernel import SIGNALS
 
     units = {n: u for n, u, _ in SIGNALS}
     units.update({"theta_d": "rad", "sigma": "rad/s", "lambda_hat": "1"})

@@ -24,7 +24,7 @@ TABLE = "runs.parquet"
 
 SUMMARY = "summary.json"
 
-#: signals kept in traces (SI, as in :data:`flexarm.sim.kernel.SIGNALS`), then internals
+#: signals kept in traces (SI, as in :data:`flexarm.sim._kernel.SIGNALS`), then internals
 TRACE_SIGNALS = ("motor_angle", "tip_angle", "contact_angle", "contact_force",
                  "coupling_torque", "command_voltage", "applied_voltage", "contact")
 

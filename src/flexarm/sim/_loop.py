@@ -1,7 +1,7 @@
 """The compiled closed loop and its batches, over a plant's advance and a controller's step.
 
 Written once. This module, as it stands, is the instance for the lumped model with the
-hold controller; :mod:`flexarm.sim.codegen` writes the instance for any (link model,
+hold controller; :mod:`flexarm.sim._codegen` writes the instance for any (link model,
 compiled controller) pair by replacing the block of hook imports below, so the kernel is
 specialised at compile time — the controller's step and the model's hooks inlined, no
 registry of kinds — and numba caches each instance like any module.
@@ -18,7 +18,7 @@ import numpy as np
 from .._jit import njit, prange
 from .._tuples import into_array
 from ..plant.layout import EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NY, Y_THM
-from .kernel import (
+from ._kernel import (
     I_CONTACT,
     I_EV_LOST,
     I_LAST,
@@ -37,10 +37,10 @@ from .kernel import (
     sense,
     tick_apply,
 )
-from .online_metrics import metrics_events, metrics_reset
+from ._online_metrics import metrics_events, metrics_reset
 
-# --- hooks: flexarm.sim.codegen replaces the lines from here to the end marker ---
-from . import advance as plant
+# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+from . import _advance as plant
 from ..control.basic import hold_step as controller_step
 # --- end of hooks ---
 
@@ -53,9 +53,9 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
     """Run the controller against the plant for n_ticks samples.
 
     Logs columns 0..n_ticks of ``sig`` (shape (NSIG, n_ticks + 1), rows
-    :data:`flexarm.sim.kernel.SIGNALS`) and ``internals`` (shape (n_internals, n_ticks + 1))
+    :data:`flexarm.sim._kernel.SIGNALS`) and ``internals`` (shape (n_internals, n_ticks + 1))
     when ``sig`` has columns (an empty ``sig`` logs nothing: batch mode); accumulates the
-    metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim.online_metrics`). Events go
+    metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim._online_metrics`). Events go
     to ev_t/ev_code/ev_x (kept when ``keep_events``, else only folded into the metrics).
     ``info`` receives status, last valid row, event counts and the mode at the end (or at
     failure); ``x_end`` the final (or offending) state. ``sp``/``gl_noise``: sensor

@@ -1,15 +1,15 @@
 """The lockstep batch kernel: variants in blocks of W lanes, the plant's sub-steps vectorised.
 
-Written once, as :mod:`flexarm.sim.loop` is: this module, as it stands, is the instance for
-the lumped model with the hold controller, and :mod:`flexarm.sim.codegen`
-(:func:`~flexarm.sim.codegen.lockstep_module`) writes the instance for any (link model,
+Written once, as :mod:`flexarm.sim._loop` is: this module, as it stands, is the instance for
+the lumped model with the hold controller, and :mod:`flexarm.sim._codegen`
+(:func:`~flexarm.sim._codegen.lockstep_module`) writes the instance for any (link model,
 compiled controller) pair by replacing the block of hook imports below.
 
-It computes what :func:`flexarm.sim.loop.closed_loop_batch` (the per-variant reference
+It computes what :func:`flexarm.sim._loop.closed_loop_batch` (the per-variant reference
 kernel) computes, bit for bit, in another order:
 
 * A block of W variants keeps its plant states and interval constants as structure of
-  arrays (``X[slot, lane]``, ``CS[slot, lane]``, :mod:`flexarm.sim.lanes`), its modes as
+  arrays (``X[slot, lane]``, ``CS[slot, lane]``, :mod:`flexarm.sim._lanes`), its modes as
   int arrays.
 * Each sample, every running lane does its scalar part — measure, sense, the controller's
   step, saturation, divergence test, metrics, the input jump — through the same functions
@@ -19,7 +19,7 @@ kernel) computes, bit for bit, in another order:
   vectorises) takes the sub-step with the model's own hooks and tests the model's event
   functions at both ends with the reference's firing rule. A lane whose event fires is
   not updated there: it redoes that sub-step alone through the scalar located-event path
-  — :func:`flexarm.sim.advance.advance_c` over exactly that sub-step [t_k + j·h, t_k +
+  — :func:`flexarm.sim._advance.advance_c` over exactly that sub-step [t_k + j·h, t_k +
   (j+1)·h] (one sub-step of length h: the very expressions of the reference's sub-step
   j) — and rejoins the block.
 * Lanes whose variant has fewer sub-steps than the block's largest are masked in the
@@ -40,7 +40,7 @@ from numba.extending import overload
 
 from .._jit import njit, prange
 from ..plant.layout import EV_BREAKAWAY, NY, Y_THM
-from .kernel import (
+from ._kernel import (
     I_CONTACT,
     I_EV_LOST,
     I_LAST,
@@ -59,11 +59,11 @@ from .kernel import (
     sense,
     tick_apply,
 )
-from .lanes import float_count, float_slots, lane_get, lane_put, lane_select
-from .online_metrics import metrics_events, metrics_reset
+from ._lanes import float_count, float_slots, lane_get, lane_put, lane_select
+from ._online_metrics import metrics_events, metrics_reset
 
-# --- hooks: flexarm.sim.codegen replaces the lines from here to the end marker ---
-from . import advance as plant
+# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+from . import _advance as plant
 from ..control.basic import hold_step as controller_step
 # --- end of hooks ---
 
@@ -77,7 +77,7 @@ LANES = 8
 # rows of the block's buffer B (slot r of lane l at B[r·LANES + l]): the state, the mode
 # (as floats), the lane's sub-step count and length, the run flag of the interval (1
 # running, 0 not, −1 failed in it), the event flag of a sub-step, the held input, then
-# the interval constants when they are all floats (:mod:`flexarm.sim.lanes`)
+# the interval constants when they are all floats (:mod:`flexarm.sim._lanes`)
 R_X = 0
 R_CONTACT = NX
 R_SLIP = NX + 1
@@ -110,7 +110,7 @@ def _ov_lane_consts(B, l, proto, P, i, u):
 @njit(cache=True, inline="always")
 def fires(g0, g1):
     """Whether any event fires over a step with event functions g0 at its start and g1 at
-    its end: the firing rule of :func:`flexarm.sim.advance.advance_c`, without branches."""
+    its end: the firing rule of :func:`flexarm.sim._advance.advance_c`, without branches."""
     f = False
     for i in range(NEV):
         ga = g0[i]
@@ -319,7 +319,7 @@ def _finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
 @njit(cache=True, parallel=True)
 def lockstep_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, n_int,
                    MA, INFO, XEND, lanes):
-    """:func:`flexarm.sim.loop.closed_loop_batch` in blocks of ``lanes`` ≤ :data:`LANES`
+    """:func:`flexarm.sim._loop.closed_loop_batch` in blocks of ``lanes`` ≤ :data:`LANES`
     variants (the last block may be shorter), the blocks spread over numba's threads; each
     block writes only its own rows, so the result depends neither on the thread count nor
     on ``lanes``."""

@@ -1,7 +1,7 @@
 """Fixed-step RK4 between samples with located mode changes, over a link model's hooks.
 
 Written once for every link model. This module, as it stands, is the instance for the
-lumped model (:mod:`flexarm.plant.lumped`); :mod:`flexarm.sim.codegen` writes the
+lumped model (:mod:`flexarm.plant.lumped`); :mod:`flexarm.sim._codegen` writes the
 instance for any other model by replacing the block of hook imports below, so each
 model's loop is compiled with its hooks inlined (no dispatch, no copy of the physics).
 
@@ -19,7 +19,7 @@ from .._jit import njit
 from .._tuples import axpy, into_array, rk4_sum
 from ..plant.layout import MODE_CONTACT, MODE_SLIP
 
-# --- hooks: flexarm.sim.codegen replaces the lines from here to the end marker ---
+# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from ..plant import lumped as model
 
 NX = 6

@@ -1,7 +1,7 @@
 """The per-sample pieces of the closed loop that do not depend on the plant or controller.
 
 Sensing, saturation, the divergence test, logging and the status codes; the loop itself
-is :mod:`flexarm.sim.loop` (one instance per link model and controller).
+is :mod:`flexarm.sim._loop` (one instance per link model and controller).
 
 The logs are signal-major — ``sig[i, k]`` is signal i (:data:`SIGNALS`) at sample k,
 ``internals[j, k]`` internal j — so that each signal of a result is a contiguous row
@@ -24,7 +24,7 @@ from ..plant.layout import (
     Y_THM,
     Y_THT,
 )
-from .online_metrics import metrics_tick
+from ._online_metrics import metrics_tick
 from .status import COMPLETED_CODE, DIVERGED_CODE, FAILED_CODE
 
 #: Logged signals: (name, unit, long name). Row i of the signal log.

@@ -1,4 +1,4 @@
-"""Structure-of-arrays lanes for the lockstep batch kernel (:mod:`flexarm.sim.lockstep`).
+"""Structure-of-arrays lanes for the lockstep batch kernel (:mod:`flexarm.sim._lockstep`).
 
 A block of up to S variants keeps each tuple-valued quantity (the state, the interval
 constants) in one flat float buffer, slot i of lane l at ``B[(r0 + i)·S + l]`` for the
