@@ -144,7 +144,9 @@ def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=Non
                     label=f"{symbol} {label}".strip())
         ax.set_ylabel(ylabel)
     _label_panels(axes, zip("abcdefgh", (PANELS[p][4] for p in panels), strict=False))
-    for ax in axes[:2] if len(runs) == 1 else axes:
+    # one run: the references are named in the first two panels; two runs (Fig. 14): every
+    # panel; a study's many runs: the first panel only (legends would cover the data)
+    for ax in axes[:2] if len(runs) == 1 else axes if len(runs) == 2 else axes[:1]:
         ax.legend(loc="best", fontsize=7 if len(runs) > 2 else 8)
     if title:
         fig.suptitle(title, fontsize=11)
