@@ -278,8 +278,9 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     from ..io.scenario import load_scenario, scenario_to_toml
 
     from .comparison import comparison_section
+    from .stability import stability_section
 
-    total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1
+    total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1 + 1
     done = [0]
 
     def tick(label: str):
@@ -291,9 +292,10 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     studies = _study_sections(quick, workers, tick)
     evaluation = _evaluation_section(quick, tick)
     comparison = comparison_section(quick, tick)
+    stability = stability_section(quick, tick)
     by_key = {s.key: s for s in studies}
     sections = [nominal[0], nominal[1], *(by_key[n] for n, _ in STUDY_SECTIONS[:4]), nominal[2],
-                by_key["observer"], evaluation, comparison]
+                by_key["observer"], evaluation, comparison, stability]
     if on_step is not None:
         on_step("writing", total, total)
 
