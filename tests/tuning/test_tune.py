@@ -142,3 +142,33 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path, extra, what):
     assert r.exit_code == 2, r.output
     assert what in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "tune.db").exists()
+
+
+def test_infeasible_trials_keep_a_slope(base, monkeypatch):
+    """Losing the contact at fewer runs scores better: the penalty sums the excess over the
+    runs (with the largest alone, every lost contact scored the same and CMA-ES was blind)."""
+    import numpy as np
+    import pandas as pd
+
+    from flexarm.studies import runner
+    from flexarm.tuning.study import PENALTY, evaluate
+
+    def fake(errors):
+        def run_chunk(s, variants, start, **kw):
+            n = len(errors)
+            df = pd.DataFrame({k: np.zeros(n) for k in METRIC_NAMES})
+            df["status"] = ["completed"] * n
+            df["label"] = [f"run {i}" for i in range(n)]
+            df["force_error_final_pct"] = errors
+            return df, None
+        return run_chunk
+
+    p = problem(base, max_force_error=5.0, variants=tuple(
+        runner.Variant(overrides=()) for _ in range(3)))
+    scores = []
+    for errors in ([0.0, -100.0, 0.0], [0.0, -100.0, -100.0], [2.0, -100.0, -100.0]):
+        monkeypatch.setattr(runner, "run_chunk", fake(errors))
+        r = evaluate(p, {"controller.k_s": 0.1})
+        assert not r["feasible"] and r["value"] > PENALTY
+        scores.append(r["value"])
+    assert scores[0] < scores[1] == scores[2]

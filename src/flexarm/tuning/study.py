@@ -105,23 +105,31 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
         violations.append(f"{len(bad)} run(s) did not complete: {', '.join(bad[:5])}")
         excess += len(bad)
     ok = valid & (status == "completed")
+    # the excess is summed over the runs (not the largest): a trial that loses contact at
+    # fewer corners, or by less, scores better, so the sampler sees a slope even while every
+    # trial is infeasible (the largest force error saturates at 100 % once contact is lost)
     if problem.max_saturation is not None and ok.any():
-        sat = float(np.nanmax(metrics["time_saturated_s"][ok]))
-        if sat > problem.max_saturation:
-            violations.append(f"time at saturation {sat:.3g} s > {problem.max_saturation:g} s")
-            excess += (sat - problem.max_saturation) / max(problem.max_saturation, 1e-3)
+        sats = metrics["time_saturated_s"][ok]
+        over = np.clip(sats - problem.max_saturation, 0.0, None)
+        if np.any(over > 0):
+            violations.append(f"time at saturation up to {float(np.nanmax(sats)):.3g} s > "
+                              f"{problem.max_saturation:g} s in {int(np.sum(over > 0))} run(s)")
+            excess += float(np.nansum(over)) / max(problem.max_saturation, 1e-3)
     if problem.max_force_error is not None and ok.any():
-        err = float(np.nanmax(np.abs(metrics["force_error_final_pct"][ok])))
-        if not err <= problem.max_force_error:
-            violations.append(f"final force error {err:.3g} % > {problem.max_force_error:g} %")
-            excess += (err - problem.max_force_error) / max(problem.max_force_error, 1e-3)
+        errs = np.abs(metrics["force_error_final_pct"][ok])
+        over = np.where(np.isfinite(errs), np.clip(errs - problem.max_force_error, 0.0, None),
+                        100.0)
+        if np.any(over > 0):
+            violations.append(f"final force error up to {float(np.nanmax(errs)):.3g} % > "
+                              f"{problem.max_force_error:g} % in {int(np.sum(over > 0))} run(s)")
+            excess += float(np.sum(over)) / max(problem.max_force_error, 1e-3)
     value = robust if problem.robust_runs else nominal
     if not np.isfinite(value) and not violations:
         violations.append("the objective is not finite")
         excess += 1.0
     feasible = not violations
     if not feasible:
-        value = PENALTY * (1.0 + min(float(excess), 1e3))
+        value = PENALTY * (1.0 + min(float(excess), 1e4))
     return {"value": float(value), "feasible": feasible, "nominal_value": nominal,
             "robust_value": float(robust), "violations": violations,
             "metrics": {k: float(metrics[k][0]) for k in METRIC_NAMES}}
