@@ -78,3 +78,12 @@ def test_compiled_python_and_checking_paths_share_the_model():
         b = np.array(lumped.deriv(xt, contact, 1, C, lumped.link(xt, contact, C)))
         np.testing.assert_array_equal(a, b)
     assert SimSettings().sample_time > 0
+
+
+def test_generated_copies_import_absolutely_at_any_indent():
+    from flexarm.sim._codegen import _absolute_imports
+
+    text = "from .._jit import njit\nfrom . import _advance as plant\n    from ..x.y import z\n"
+    out = _absolute_imports(text, "flexarm.sim")
+    assert out == ("from flexarm._jit import njit\nfrom flexarm.sim import _advance as plant\n"
+                   "    from flexarm.x.y import z\n")

@@ -56,12 +56,12 @@ def _absolute_imports(text: str, package: str) -> str:
     parts = package.split(".")
 
     def repl(m: re.Match) -> str:
-        dots, rest = m.group(1), m.group(2)
+        indent, dots, rest = m.group(1), m.group(2), m.group(3)
         base = parts[: len(parts) - (len(dots) - 1)]
         target = ".".join(base + ([rest] if rest else []))
-        return f"from {target} import"
+        return f"{indent}from {target} import"
 
-    return re.sub(r"^from (\.+)([\w.]*) import", repl, text, flags=re.MULTILINE)
+    return re.sub(r"^([ \t]*)from (\.+)([\w.]*) import", repl, text, flags=re.MULTILINE)
 
 
 def _instantiate(template: ModuleType, hooks: str, sources: list[bytes], stem: str) -> ModuleType:
