@@ -124,42 +124,35 @@ def step_reference(step) -> tuple[str, str]:
     return module, name
 
 
-def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
-    """The :mod:`flexarm.sim._loop` instance for link model ``model`` (``nx`` slots) and the
-    compiled controller step ``step(k, t, y, cp, cs, out) -> u``."""
+def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: int,
+                       step) -> ModuleType:
+    """The instance of a template bound to a plant advance and a controller step (the
+    closed loop, the lockstep batch): the template itself for its own pair."""
     module, name = step_reference(step)
-    key = ("loop", model.__name__, nx, module, name)
+    key = (stem, model.__name__, nx, module, name)
     if key in _INSTANCES:
         return _INSTANCES[key]
     adv = advance_module(model, nx)
-    if adv is _advance_template and step is _loop_template.controller_step:
-        mod = _loop_template
+    if adv is _advance_template and step is template.controller_step:
+        mod = template
     else:
         hooks = (f"import {adv.__name__} as plant\n"
                  f"from {module} import {name} as controller_step\n")
-        mod = _instantiate(_loop_template, hooks,
+        mod = _instantiate(template, hooks,
                            [_source_of(model), _source_of(sys.modules[module])],
-                           f"loop_{model.__name__.rsplit('.', 1)[-1]}_{name}")
+                           f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{name}")
     _INSTANCES[key] = mod
     return mod
+
+
+def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
+    """The :mod:`flexarm.sim._loop` instance for link model ``model`` (``nx`` slots) and the
+    compiled controller step ``step(k, t, y, cp, cs, out) -> u``."""
+    return _controlled_module(_loop_template, "loop", model, nx, step)
 
 
 def lockstep_module(model: ModuleType, nx: int, step) -> ModuleType:
     """The :mod:`flexarm.sim._lockstep` instance (the lockstep batch kernel) for link model
     ``model`` (``nx`` slots) and the compiled controller step ``step``: the same hooks as
     :func:`loop_module`'s instance."""
-    module, name = step_reference(step)
-    key = ("lockstep", model.__name__, nx, module, name)
-    if key in _INSTANCES:
-        return _INSTANCES[key]
-    adv = advance_module(model, nx)
-    if adv is _advance_template and step is _lockstep_template.controller_step:
-        mod = _lockstep_template
-    else:
-        hooks = (f"import {adv.__name__} as plant\n"
-                 f"from {module} import {name} as controller_step\n")
-        mod = _instantiate(_lockstep_template, hooks,
-                           [_source_of(model), _source_of(sys.modules[module])],
-                           f"lockstep_{model.__name__.rsplit('.', 1)[-1]}_{name}")
-    _INSTANCES[key] = mod
-    return mod
+    return _controlled_module(_lockstep_template, "lockstep", model, nx, step)

@@ -58,6 +58,21 @@ NINFO = 7
 
 
 @njit(cache=True, inline="always")
+def finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
+    """The end of a run into ``info`` (status, last valid row, event counts, the mode) and
+    its final (or offending) state into ``x_end`` (x: tuple or array)."""
+    info[I_STATUS] = status
+    info[I_LAST] = last
+    info[I_NEV] = n_ev[0]
+    info[I_EV_LOST] = n_ev[1]
+    info[I_CONTACT] = contact
+    info[I_SLIP] = slip
+    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
+    for m in range(len(x)):
+        x_end[m] = x[m]
+
+
+@njit(cache=True, inline="always")
 def log_row(sig, k, t, y, u, ua):
     """Sample k into column k of the signal-major log ``sig``: time, the measured signals
     θm … Γ_l (rows 1–8, in y's order), u, applied u, contact, slip."""

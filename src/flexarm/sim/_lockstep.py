@@ -41,13 +41,6 @@ from numba.extending import overload
 from .._jit import njit, prange
 from ..plant.layout import EV_BREAKAWAY, NY, Y_THM
 from ._kernel import (
-    I_CONTACT,
-    I_EV_LOST,
-    I_LAST,
-    I_NEV,
-    I_SLIP,
-    I_STATUS,
-    I_TICK,
     LS_THM_PREV,
     NLS,
     NSIG,
@@ -56,6 +49,7 @@ from ._kernel import (
     STATUS_FAILED,
     TICK_DIVERGED,
     TICK_LAST,
+    finish,
     sense,
     tick_apply,
 )
@@ -219,12 +213,12 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, SP[i], ls, div_angle, sig,
                                      row, MC[i], MA[i])
             if code == TICK_DIVERGED:
-                _finish(INFO[i], XEND[i], STATUS_DIVERGED, k - 1, n_ticks, NEVA[l], contact,
+                finish(INFO[i], XEND[i], STATUS_DIVERGED, k - 1, n_ticks, NEVA[l], contact,
                         slip, x)
                 ACT[l] = 0
                 continue
             if code == TICK_LAST:
-                _finish(INFO[i], XEND[i], STATUS_COMPLETED, n_ticks, n_ticks, NEVA[l],
+                finish(INFO[i], XEND[i], STATUS_COMPLETED, n_ticks, n_ticks, NEVA[l],
                         contact, slip, x)
                 ACT[l] = 0
                 continue
@@ -272,7 +266,7 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             metrics_events(MA[i], EVT[l], EVC[l], N0[l], n_ev[0])
             n_ev[0] = 0
             if run < 0.0:
-                _finish(INFO[i], XEND[i], STATUS_FAILED, k, n_ticks, n_ev,
+                finish(INFO[i], XEND[i], STATUS_FAILED, k, n_ticks, n_ev,
                         int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]),
                         lane_get(B, S, R_X, l, xp))
                 ACT[l] = 0
@@ -301,19 +295,6 @@ def _constants_type():
 #: the loop and keeps reference counting.
 NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
 ticks = njit(cache=True, _nrt=not NRT_FREE)(_ticks)
-
-
-@njit(cache=True, inline="always")
-def _finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
-    info[I_STATUS] = status
-    info[I_LAST] = last
-    info[I_NEV] = n_ev[0]
-    info[I_EV_LOST] = n_ev[1]
-    info[I_CONTACT] = contact
-    info[I_SLIP] = slip
-    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
-    for m in range(len(x)):
-        x_end[m] = x[m]
 
 
 @njit(cache=True, parallel=True)

@@ -16,16 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit, prange
-from .._tuples import into_array
 from ..plant.layout import EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NY, Y_THM
 from ._kernel import (
-    I_CONTACT,
-    I_EV_LOST,
-    I_LAST,
-    I_NEV,
-    I_SLIP,
-    I_STATUS,
-    I_TICK,
     LS_THM_PREV,
     NLS,
     NSIG,
@@ -34,6 +26,7 @@ from ._kernel import (
     STATUS_FAILED,
     TICK_DIVERGED,
     TICK_LAST,
+    finish,
     sense,
     tick_apply,
 )
@@ -113,14 +106,7 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
             status = STATUS_FAILED
             last = k
             break
-    info[I_STATUS] = status
-    info[I_LAST] = last
-    info[I_NEV] = n_ev[0]
-    info[I_EV_LOST] = n_ev[1]
-    info[I_CONTACT] = contact
-    info[I_SLIP] = slip
-    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
-    into_array(x, x_end)
+    finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x)
 
 
 @njit(cache=True, nogil=True)

@@ -237,9 +237,7 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
         if rc:
             status, last = K.STATUS_FAILED, k
             break
-    info[:] = (status, last, n_ev[0], n_ev[1], mode[MODE_CONTACT], mode[MODE_SLIP],
-               last + 1 if status != K.STATUS_COMPLETED else n)
-    x_end[:] = x
+    K.finish(info, x_end, status, last, n, n_ev, mode[MODE_CONTACT], mode[MODE_SLIP], x)
 
 
 def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant, settings,
