@@ -13,6 +13,11 @@ with dimensions ``(run, time)``, :data:`flexarm.studies.runner.TRACE_SIGNALS` an
 the same panel drawer (:func:`response`), results and traces alike seen as
 :class:`RunView`. Angles are shown in degrees, σ in deg/s, time in s.
 
+Every figure a function makes (not the axes it is given) carries its scenario — λ, F_d,
+the controller's kind and the observer on/off — in a small grey line in the bottom-right
+corner (:func:`stamp`, the one helper for every figure of flexarm; study traces name their
+base scenario with ``scenario=``).
+
 =========  =====================================================================
 fig7       (a) θd and θt [deg], (b) F_e and F_d [N], (c) Γ_l [N·m], (d) σ [deg/s],
            (e) applied u [V] with ±u_sat
@@ -38,11 +43,67 @@ from ._atomic import atomic_write
 from .params import DEG_PER_RAD
 
 __all__ = ["RunView", "fig7", "fig8", "fig9", "fig10", "fig11", "fig12", "fig13", "fig14",
-           "fig15", "response", "save_figures"]
+           "fig15", "response", "save_figures", "scenario_stamp", "stamp"]
 
 WITH_DO_COLOR = "black"
 WITHOUT_DO_COLOR = "red"
 REFERENCE_COLOR = "tab:blue"
+
+
+STAMP_GID = "scenario-stamp"
+
+
+def _distinct(values) -> list:
+    out = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def _controller_kind(controller) -> str:
+    from .control.registry import name_of
+    from .errors import ParameterError
+
+    try:
+        return name_of(type(controller))
+    except ParameterError:  # an unregistered class: its own name
+        return type(controller).__name__
+
+
+def _observer(controller) -> str:
+    on = getattr(controller, "observer", None)
+    return "no DO" if on is None else "DO on" if on else "DO off"
+
+
+def scenario_stamp(*sources, prefix: str = "") -> str:
+    """One line naming the scenario of ``sources`` (results or scenarios: anything with
+    ``.plant`` and ``.controller``): λ, F_d, controller kind, DO on/off; a value that differs
+    between the sources is listed as ``a / b``."""
+    def field_(values, fmt):
+        return " / ".join(fmt(v) for v in _distinct(values))
+
+    plants = [s.plant for s in sources]
+    ctrls = [s.controller for s in sources]
+    parts = [f"λ = {field_((p.environment.contact_ratio for p in plants), '{:g}'.format)}"]
+    forces = [getattr(c, "desired_force", None) for c in ctrls]
+    if any(f is not None for f in forces):
+        parts.append("F_d = " + field_(forces, lambda f: "–" if f is None else f"{f:g}") + " N")
+    parts.append(field_(map(_controller_kind, ctrls), str))
+    parts.append(field_(map(_observer, ctrls), str))
+    return prefix + ", ".join(parts)
+
+
+def stamp(fig, *sources, prefix: str = ""):
+    """Write :func:`scenario_stamp` of ``sources`` into the bottom-right corner of ``fig``
+    (outside the axes: the bottom row beside the x label); ``prefix`` alone without
+    sources; nothing without either."""
+    sources = tuple(s for s in sources if s is not None)
+    text = scenario_stamp(*sources, prefix=prefix) if sources else prefix.rstrip(": ")
+    if text:
+        fig.text(0.995, 0.004, text, ha="right", va="bottom", fontsize=6.5, color="0.35",
+                 gid=STAMP_GID)
+    return fig
 
 
 def _new_figure(nrows: int, height_per_row: float = 1.9, width: float = 8.0):
@@ -122,10 +183,9 @@ class RunView:
 def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=None, title="",
              axes=None, name="response", reference=None):
     """Draw ``panels`` (names of :data:`PANELS`) for ``runs``: (RunView, label, colour,
-    line width) each, drawn in order; θd of the tracking panel is the ``reference`` run's
-    (default the first). ``desired_force``
-    and ``saturation`` add the F_d line and the ±u_sat limits; ``axes``: as many Axes as
-    panels, to draw into."""
+    line width[, line style]) each, drawn in order; θd of the tracking panel is the
+    ``reference`` run's (default the first). ``desired_force`` and ``saturation`` add the
+    F_d line and the ±u_sat limits; ``axes``: as many Axes as panels, to draw into."""
     fig, axes = _axes(axes, len(panels), name)
     ref = reference if reference is not None else runs[0][0]
     for ax, panel in zip(axes, panels, strict=True):
@@ -139,15 +199,20 @@ def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=Non
         if panel == "voltage" and saturation is not None:
             for level in (saturation, -saturation):
                 ax.axhline(level, color="0.6", lw=0.8, ls=":")
-        for run, label, color, lw in runs:
-            ax.plot(run.t, run[signal] * scale, color=color, lw=lw,
+        for run, label, color, lw, *style in runs:
+            ax.plot(run.t, run[signal] * scale, color=color, lw=lw, ls=style[0] if style else "-",
                     label=f"{symbol} {label}".strip())
         ax.set_ylabel(ylabel)
     _label_panels(axes, zip("abcdefgh", (PANELS[p][4] for p in panels), strict=False))
     # one run: the references are named in the first two panels; two runs (Fig. 14): every
-    # panel; a study's many runs: the first panel only (legends would cover the data)
-    for ax in axes[:2] if len(runs) == 1 else axes if len(runs) == 2 else axes[:1]:
-        ax.legend(loc="best", fontsize=7 if len(runs) > 2 else 8)
+    # panel; a study's many runs: one legend beside the first panel, outside the axes (inside
+    # it covered the data of Figs. 10, 12, 13)
+    if len(runs) > 2:
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                       fontsize=7)
+    else:
+        for ax in axes[:2] if len(runs) == 1 else axes:
+            ax.legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
@@ -156,32 +221,47 @@ def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=Non
 def _response(axes, runs, name):
     """fig7 / fig14: the five panels for one or two results."""
     ref = runs[0][0]
-    return response([(RunView(r), label, color, 1.0) for r, label, color in runs],
-                    RESPONSE_PANELS, desired_force=getattr(ref.controller, "desired_force", None),
-                    saturation=ref.plant.motor.saturation_voltage, axes=axes, name=name)
+    fig = response([(RunView(r), label, color, 1.0) for r, label, color in runs],
+                   RESPONSE_PANELS, desired_force=getattr(ref.controller, "desired_force", None),
+                   saturation=ref.plant.motor.saturation_voltage, axes=axes, name=name)
+    return fig if axes is not None else stamp(fig, *(r for r, _, _ in runs))
+
+
+FAILED_SUFFIX = " (task failed)"
+FAILED_STYLE = (0, (4, 2))
 
 
 def _study(traces, runs, labels, panels, *, nominal, desired_force, saturation, title, axes,
-           name):
-    """A study's runs: the nominal black and thicker, drawn last; the others in viridis."""
+           name, scenario=None, failed=()):
+    """A study's runs: the nominal black and thicker, drawn last; the others in viridis;
+    runs in ``failed`` (a failed task verdict or status) dashed, their label saying so;
+    stamped with the ``scenario`` the runs perturb (when given)."""
     from matplotlib import colormaps
 
     if len(runs) != len(labels):
         raise ValueError(f"runs and labels differ in length ({len(runs)} vs {len(labels)})")
-    label_of = dict(zip(runs, labels, strict=True))
+    failed = set(failed)
+    label_of = {r: label + (FAILED_SUFFIX if r in failed else "")
+                for r, label in zip(runs, labels, strict=True)}
     others = [r for r in runs if r != nominal]
     shades = [colormaps["viridis"](x) for x in np.linspace(0.0, 0.9, max(len(others), 1))]
-    drawn = [(RunView(traces, r), label_of[r], c, 1.0) for r, c in zip(others, shades,
-                                                                          strict=False)]
+    def style(r):
+        return FAILED_STYLE if r in failed else "-"
+
+    drawn = [(RunView(traces, r), label_of[r], c, 1.0, style(r))
+             for r, c in zip(others, shades, strict=False)]
     reference = None
     if nominal in runs:  # drawn last, on top; the reference of θd
         reference = RunView(traces, nominal)
-        drawn.append((reference, label_of[nominal], NOMINAL_COLOR, 1.4))
-    return response(drawn, panels, desired_force=desired_force, saturation=saturation,
-                    title=title, axes=axes, name=name, reference=reference)
+        drawn.append((reference, label_of[nominal], NOMINAL_COLOR, 1.4, style(nominal)))
+    fig = response(drawn, panels, desired_force=desired_force, saturation=saturation,
+                   title=title, axes=axes, name=name, reference=reference)
+    return fig if axes is not None or scenario is None else stamp(fig, scenario,
+                                                                   prefix="base scenario: ")
 
 
 def _gains(axes, runs, name):
+    given = axes is not None
     fig, axes = _axes(axes, 3, name)
     for result, label, color in runs:
         for ax, key in zip(axes, ("K_P", "K_I", "K_D"), strict=False):
@@ -192,7 +272,7 @@ def _gains(axes, runs, name):
                             strict=False))
     if len(runs) > 1:
         axes[0].legend(loc="best", fontsize=8)
-    return fig
+    return fig if given else stamp(fig, *(r for r, _, _ in runs))
 
 
 def fig7(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_DO_COLOR),
@@ -210,6 +290,7 @@ def fig7(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_
 def fig8(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_DO_COLOR),
          ax=None):
     """Fig. 8: the contact-length estimate λ̂ (eq. 24) against the true λ, and the first contact."""
+    given = ax is not None
     fig, (ax,) = _axes(ax, 1, "fig8")
     for result_i, label, color in _runs(result, other, labels, colors):
         ax.plot(result_i.t, result_i["lambda_hat"], color=color, lw=1.2,
@@ -224,7 +305,7 @@ def fig8(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_
     ax.set_title("Estimation of the contact point length", loc="left", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    return fig
+    return fig if given else stamp(fig, *(r for r, _, _ in _runs(result, other, labels, colors)))
 
 
 def fig9(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_DO_COLOR),
@@ -234,40 +315,43 @@ def fig9(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_
 
 
 def fig10(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
-          axes=None):
+          axes=None, scenario=None, failed=()):
     """Fig. 10: ±10 % k_e and v_e at F_d = 20 N — (a) F_e, (b) Γ_l, (c) σ, (d) u."""
     return _study(traces, runs, labels, ("force", "torque", "sigma", "voltage"),
                   nominal=nominal, desired_force=desired_force, saturation=saturation,
                   title="Fig. 10: environment k_e, v_e ±10 % (F_d = 20 N)", axes=axes,
-                  name="fig10")
+                  name="fig10", scenario=scenario, failed=failed)
 
 
 def fig11(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
-          axes=None):
+          axes=None, scenario=None, failed=()):
     """Fig. 11: tip mass ±50 % — (a) θd, θt, (b) F_e, (c) Γ_l, (d) u."""
     return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
                   desired_force=desired_force, saturation=saturation,
-                  title="Fig. 11: tip mass m ±50 %", axes=axes, name="fig11")
+                  title="Fig. 11: tip mass m ±50 %", axes=axes, name="fig11",
+                  scenario=scenario, failed=failed)
 
 
 def fig12(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
-          axes=None):
+          axes=None, scenario=None, failed=()):
     """Fig. 12: motor inertia J and viscous friction v ±20 % — the panels of fig11."""
     return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
                   desired_force=desired_force, saturation=saturation,
-                  title="Fig. 12: motor J and v ±20 %", axes=axes, name="fig12")
+                  title="Fig. 12: motor J and v ±20 %", axes=axes, name="fig12",
+                  scenario=scenario, failed=failed)
 
 
 def fig13(traces, runs, labels, *, nominal=None, desired_force=20.0, saturation=10.0,
-          axes=None):
+          axes=None, scenario=None, failed=()):
     """Fig. 13: tip mass ±25 % with viscous friction ±10 % — the panels of fig11."""
     return _study(traces, runs, labels, STUDY_PANELS, nominal=nominal,
                   desired_force=desired_force, saturation=saturation,
-                  title="Fig. 13: tip mass ±25 % and v ±10 %", axes=axes, name="fig13")
+                  title="Fig. 13: tip mass ±25 % and v ±10 %", axes=axes, name="fig13",
+                  scenario=scenario, failed=failed)
 
 
 def fig14(with_do, without_do=None, labels=None, *, nominal=None, desired_force=20.0,
-          saturation=10.0, axes=None):
+          saturation=10.0, axes=None, scenario=None, failed=()):
     """Fig. 14 (§6.6): fig7's five panels, with the observer (black) and without (red).
 
     ``fig14(with_do, without_do)`` for two results, or ``fig14(traces, runs, labels,
@@ -277,7 +361,7 @@ def fig14(with_do, without_do=None, labels=None, *, nominal=None, desired_force=
         return _study(with_do, without_do, labels, RESPONSE_PANELS, nominal=nominal,
                       desired_force=desired_force, saturation=saturation,
                       title="Fig. 14: APIDSMC with and without the disturbance observer",
-                      axes=axes, name="fig14")
+                      axes=axes, name="fig14", scenario=scenario, failed=failed)
     return _response(axes, [(with_do, "with DO", WITH_DO_COLOR),
                             (without_do, "without DO", WITHOUT_DO_COLOR)], "fig14")
 

@@ -1,7 +1,8 @@
 """``flexarm``: a thin command line over scenarios, the engine, metrics, result files, the report.
 
 Commands: ``run``, ``show``, ``validate``, ``list``, ``table3``, ``stability``, ``replay``,
-``report``, ``versions``, and the option ``--version``.
+``report``, ``versions``, ``compare``, ``tune``, ``plot`` (and ``study``, ``sweep``,
+``mc``), and the option ``--version``.
 
 Exit codes: 0 success; 1 a simulation that did not complete (diverged/failed), a replay
 that did not match, or an unexpected error; 2 bad input (a parameter out of range, an
@@ -10,17 +11,17 @@ written; also typer's own usage errors). Errors are one line on stderr; ``-v`` s
 traceback. ``-q`` silences progress and informational lines (results still print).
 
 One module per command group (:mod:`.run`, :mod:`.info`, :mod:`.paper`, :mod:`.stability`,
-:mod:`.studies`); shared pieces in :mod:`._common`. Heavy modules (numba, the engine,
-matplotlib, xarray) are imported inside the commands, so ``flexarm --version`` stays fast
-(tests/cli check that ``import flexarm.cli`` imports none of them). The -v/-q flags live on
-the click context (no module-level state).
+:mod:`.studies`, :mod:`.plot`, ...); shared pieces in :mod:`._common`. Heavy modules (numba,
+the engine, matplotlib, xarray) are imported inside the commands, so ``flexarm --version``
+stays fast (tests/cli check that ``import flexarm.cli`` imports none of them). The -v/-q flags
+live on the click context (no module-level state).
 """
 
 from __future__ import annotations
 
 import typer
 
-from . import compare, info, paper, run, stability, studies, tune
+from . import compare, info, paper, plot, run, stability, studies, tune
 from ._common import _QUIET, _VERBOSE
 
 app = typer.Typer(
@@ -56,6 +57,7 @@ for _name, _command in (("run", run.run), ("show", run.show), ("validate", run.v
                         ("list", info.list_), ("table3", paper.table3),
                         ("stability", stability.stability_), ("replay", run.replay_),
                         ("report", paper.report_), ("versions", info.versions_),
-                        ("compare", compare.compare_), ("tune", tune.tune_)):
+                        ("compare", compare.compare_), ("tune", tune.tune_),
+                        ("plot", plot.plot_)):
     app.command(_name)(_command)
 studies.register(app)

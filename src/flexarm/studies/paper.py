@@ -434,8 +434,10 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
 
 
 # --------------------------------------------------------------------------- figures
-def _figures(study: PaperStudy, table, traces) -> dict:
+def _figures(study: PaperStudy, table, traces, base=None) -> dict:
+    """The study's paper figure from its traces: failed runs dashed, stamped with ``base``."""
     from .. import plots
+    from .figures import failed_runs
 
     if traces is None:
         return {}
@@ -452,7 +454,8 @@ def _figures(study: PaperStudy, table, traces) -> dict:
         nominal = int(sel["nominal_run"].iloc[0])
     fd = float(sel["controller.desired_force"].iloc[0]) \
         if "controller.desired_force" in sel else 20.0
-    return {study.figure: fn(traces, runs, labels, nominal=nominal, desired_force=fd)}
+    return {study.figure: fn(traces, runs, labels, nominal=nominal, desired_force=fd,
+                             scenario=base, failed=failed_runs(sel))}
 
 
 def run_paper_study(name: str, *, workers: int | None = None, scheduler=None,
@@ -473,6 +476,6 @@ def run_paper_study(name: str, *, workers: int | None = None, scheduler=None,
     claims, notes = _claims(study, table)
     if duration is not None:
         notes.append(f"runs shortened to t_f = {duration:g} s (the paper's is 10 s)")
-    figs = _figures(study, table, result.traces)
+    figs = _figures(study, table, result.traces, plan.base)
     return StudyReport(name=name, section=study.section, title=study.title, claims=claims,
                        figures=figs, table=table, notes=notes)

@@ -129,11 +129,13 @@ class _Progress:
 
 def _manifest(plan: StudyPlan, key: str) -> dict:
     from .. import __version__
+    from ..io.scenario import scenario_to_toml
 
     return {"key": key, "code": _code_hash(), "kind": plan.kind, "name": plan.name,
             "n_runs": len(plan.variants),
             "n_chunks": plan.n_chunks, "chunk_size": plan.chunk_size, "traces": plan.traces,
             "config": plan.config, "base_scenario": plan.base.name,
+            "base_scenario_toml": scenario_to_toml(plan.base),  # for figures' stamps
             "flexarm_version": __version__}
 
 def _code_hash() -> str:
