@@ -95,3 +95,64 @@ def test_save_figures_writes_whole_files_and_leaves_no_temporaries(pair, tmp_pat
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == ["fig14.png", "fig15.png"]
     with pytest.raises(TypeError, match="save_figures"):
         plots.save_figures(42, tmp_path)
+
+
+def _stamp(fig):
+    texts = [t for t in fig.texts if t.get_gid() == plots.STAMP_GID]
+    assert len(texts) == 1
+    return texts[0]
+
+
+def test_every_figure_is_stamped_with_its_scenario_outside_the_data(pair):
+    with_do, without = pair
+    figs = {"fig7": plots.fig7(with_do), "fig8": plots.fig8(with_do), "fig9": plots.fig9(with_do),
+            "fig14": plots.fig14(with_do, without), "fig15": plots.fig15(with_do, without)}
+    for name, fig in figs.items():
+        text = _stamp(fig)
+        want = "λ = 0.8, F_d = 20 N, apidsmc, " + ("DO on / DO off" if name in ("fig14", "fig15")
+                                                   else "DO on")
+        assert text.get_text() == want, name
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        renderer = FigureCanvasAgg(fig).get_renderer()
+        fig.draw(renderer)
+        box = text.get_window_extent(renderer)
+        assert 0 <= box.x0 and box.x1 <= fig.bbox.x1 and 0 <= box.y0, name  # on the page
+        for ax in fig.axes:
+            assert not box.overlaps(ax.bbox), f"{name}: the stamp covers a panel"
+    other = apply_overrides(load_scenario("paper-07"), ["controller.desired_force=15"])
+    assert plots.scenario_stamp(other) == "λ = 0.7, F_d = 15 N, apidsmc, DO on"
+
+
+def test_a_figure_drawn_into_given_axes_is_not_stamped(pair):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    plots.fig8(pair[0], ax=fig.subplots())
+    assert fig.texts == []
+
+
+def test_study_figures_mark_failed_runs_and_keep_the_legend_off_the_data():
+    import xarray as xr
+
+    t = np.linspace(0.0, 1.0, 11)
+    runs = [0, 1, 2, 3]
+    data = {name: (("run", "time"), np.outer(np.arange(1, 5), t))
+            for name in ("tip_angle", "contact_force", "coupling_torque", "applied_voltage",
+                         "theta_d", "sigma")}
+    traces = xr.Dataset(data, coords={"run": runs, "time": t})
+    scenario = load_scenario("paper-08")
+    fig = plots.fig11(traces, runs, ["a", "b", "c", "nominal"], nominal=3, failed={1},
+                      scenario=scenario)
+    lines = {ln.get_label(): ln for ln in fig.axes[1].get_lines()}
+    assert lines["F_e b (task failed)"].get_linestyle() == "--"
+    assert lines["F_e a"].get_linestyle() == "-"
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    legend = fig.axes[0].get_legend()
+    assert legend.get_window_extent(renderer).x0 >= fig.axes[0].bbox.x1  # beside, not on it
+    assert any(t.get_text() == "F_e b (task failed)" or t.get_text() == "θt b (task failed)"
+               for t in legend.get_texts())
+    assert _stamp(fig).get_text() == "base scenario: λ = 0.8, F_d = 20 N, apidsmc, DO on"
