@@ -29,7 +29,7 @@ def stability_(
         help="Write stability.png (|ẽ|, |σ| against the bounds) and stability.json into DIR."),
     t_start: float | None = typer.Option(
         None, "--from", metavar="SECONDS",
-        help="Start of the window of μ and the sups [s] (default: the scenario's t_p)."),
+        help="Start of the window of μ and the sups \\[s] (default: the scenario's t_p)."),
     verbose: bool = _VERBOSE,
 ):
     """The paper's §4 conditions and bounds (eqs. 48–53) beside the simulated sups (SI)."""

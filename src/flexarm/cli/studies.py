@@ -29,14 +29,14 @@ _WORKERS = typer.Option(None, "--workers", "-w", min=1,
 _SCHEDULER = typer.Option(None, "--scheduler", metavar="ADDRESS",
                           help="Run the chunks on a Dask cluster: a scheduler address "
                                "(tcp://host:8786) or 'local' for a LocalCluster. Needs "
-                               "flexarm[dask].")
+                               "flexarm\\[dask].")  # \\[: shown literally, not rich markup
 _QUIET = typer.Option(False, "--quiet", "-q", help="No progress bar; print only the summary line.")
 _JSON = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
 _VERBOSE = typer.Option(False, "--verbose", "-v", help="Show tracebacks on errors.")
 _SET = typer.Option(None, "--set", "-s", metavar="KEY=VALUE",
                     help="Override a key of the base scenario (as `flexarm run --set`).")
 _CHUNK = typer.Option(None, "--chunk-size", min=1, max=100000,
-                      help="Runs per compiled batch (and per part file) [default 32].")
+                      help="Runs per compiled batch (and per part file) \\[default 32].")
 _TRACES = typer.Option(False, "--traces", help="Also keep full traces (NetCDF, traces/).")
 
 
@@ -156,7 +156,7 @@ def register(app: typer.Typer) -> None:
         output: Path | None = _OUT,
         workers: int | None = _WORKERS,
         scheduler: str | None = _SCHEDULER,
-        duration: float | None = typer.Option(None, "--duration", help="Shorter runs [s] "
+        duration: float | None = typer.Option(None, "--duration", help="Shorter runs \\[s] "
                                               "(> 4.5) for a quick look; the claims are "
                                               "about 10 s."),
         quiet: bool = _QUIET,
