@@ -145,7 +145,7 @@ def test_study_figures_mark_failed_runs_and_keep_the_legend_off_the_data():
     fig = plots.fig11(traces, runs, ["a", "b", "c", "nominal"], nominal=3, failed={1},
                       scenario=scenario)
     lines = {ln.get_label(): ln for ln in fig.axes[1].get_lines()}
-    assert lines["F_e b (task failed)"].get_linestyle() == "--"
+    assert lines["F_e b (task failed)"].get_linestyle() == "-."
     assert lines["F_e a"].get_linestyle() == "-"
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 

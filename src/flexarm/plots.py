@@ -228,13 +228,13 @@ def _response(axes, runs, name):
 
 
 FAILED_SUFFIX = " (task failed)"
-FAILED_STYLE = (0, (4, 2))
+FAILED_STYLE = "-."  # dash-dot: apart from the dashed references (θd, F_d)
 
 
 def _study(traces, runs, labels, panels, *, nominal, desired_force, saturation, title, axes,
            name, scenario=None, failed=()):
     """A study's runs: the nominal black and thicker, drawn last; the others in viridis;
-    runs in ``failed`` (a failed task verdict or status) dashed, their label saying so;
+    runs in ``failed`` (a failed task verdict or status) dash-dotted, their label saying so;
     stamped with the ``scenario`` the runs perturb (when given)."""
     from matplotlib import colormaps
 

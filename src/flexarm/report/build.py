@@ -113,11 +113,24 @@ class Report:
         return [f"{s.section} {s.title}: {s.unavailable}" for s in self.sections if s.unavailable]
 
 
-def render_png(fig, dpi: int = 110) -> bytes:
-    """A matplotlib Figure as PNG bytes."""
+#: colours of a report PNG: a 256-colour palette (octree: rare colours such as a study's
+#: viridis shades keep their own entries) makes the page about 3× smaller than full-colour
+#: PNGs (the page stays < 1.5 MB)
+PNG_COLORS = 256
+
+
+def render_png(fig, dpi: int = 100, colors: int = PNG_COLORS) -> bytes:
+    """A matplotlib Figure as PNG bytes, quantised to a palette of ``colors`` (no dithering)."""
+    from PIL import Image
+
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+    image = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
+    palette = image.quantize(colors=colors, method=Image.Quantize.FASTOCTREE,
+                             dither=Image.Dither.NONE)
+    out = io.BytesIO()
+    palette.save(out, format="PNG", optimize=True)
+    return out.getvalue()
 
 
 def _section(key, section, title, study=None, unavailable=None) -> Section:

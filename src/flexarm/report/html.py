@@ -32,11 +32,14 @@ pre { background: #f6f6f6; padding: .8em; overflow-x: auto; font-size: .85em; }
 """
 
 
-def _img(name: str, png: bytes, section: str) -> str:
+def _img(name: str, png: bytes, section) -> str:
+    from .captions import caption
+
     data = base64.b64encode(png).decode("ascii")
-    alt = f"{section}: our {name}"
+    alt = f"{section.section}: our {name}"
+    text = caption(name, section.section, section.title)
     return (f'<figure><img src="data:image/png;base64,{data}" alt="{escape(alt)}" '
-            f'data-figure="{escape(name)}"><figcaption>Ours: {escape(name)}</figcaption></figure>')
+            f'data-figure="{escape(name)}"><figcaption>{escape(text)}</figcaption></figure>')
 
 
 def _claims_table(claims) -> str:
@@ -60,9 +63,15 @@ def _frame_html(table) -> str:
     to_html = getattr(table, "to_html", None)
     if to_html is None:
         return f"<pre>{escape(str(table))}</pre>"
+    from .tables import run_table
+
     rows = len(table) if hasattr(table, "__len__") else "?"
-    return (f"<details><summary>Runs ({rows} rows)</summary>"
-            + to_html(float_format=lambda v: f"{v:.4g}", border=0, classes="runs")
+    shown, same = run_table(table)
+    constants = ("<p>Same in every run: " + escape(", ".join(
+        f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in same.items()))
+        + "</p>") if same else ""
+    return (f"<details><summary>Runs ({rows} rows)</summary>" + constants
+            + shown.to_html(float_format=lambda v: f"{v:.4g}", border=0, classes="runs")
             + "</details>")
 
 
@@ -102,7 +111,7 @@ def render_html(report) -> str:
                        f'<p class="paper">{escape(s.paper_figure)}</p>')
         if s.images:
             out.append("<h3>Ours</h3>")
-            out.extend(_img(name, png, s.section) for name, png in s.images.items())
+            out.extend(_img(name, png, s) for name, png in s.images.items())
         out.append("<h3>Claims</h3>" + _claims_table(s.claims))
         if s.study.notes:
             out.append("<ul>" + "".join(f"<li>{escape(n)}</li>" for n in s.study.notes) + "</ul>")

@@ -6,6 +6,8 @@ from pathlib import Path
 
 from ..io.results import atomic_write, check_writable, write_text
 
+from .captions import caption
+
 
 def _cell(text) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
@@ -19,12 +21,18 @@ def _table(header, rows) -> list[str]:
 
 
 def _frame_md(table) -> list[str]:
+    from .tables import run_table
+
     if table is None or not hasattr(table, "columns"):
         return []
     frame = table.reset_index() if getattr(table.index, "name", None) else table
+    frame, same = run_table(frame)
     rows = [[f"{v:.4g}" if isinstance(v, float) else v for v in row]
             for row in frame.itertuples(index=False)]
-    return ["### Runs", "", *_table(list(frame.columns), rows)]
+    constants = ["Same in every run: " + ", ".join(
+        f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in same.items()),
+        ""] if same else []
+    return ["### Runs", "", *constants, *_table(list(frame.columns), rows)]
 
 
 def render_markdown(report, figure_dir: str = "figures") -> tuple[str, dict[str, bytes]]:
@@ -51,7 +59,8 @@ def render_markdown(report, figure_dir: str = "figures") -> tuple[str, dict[str,
         for name, png in s.images.items():
             rel = f"{figure_dir}/{s.key}-{name}.png"
             files[rel] = png
-            md += [f"![{s.section}: our {name}]({rel})", ""]
+            md += [f"![{s.section}: our {name}]({rel})", "",
+                   f"*{caption(name, s.section, s.title)}*", ""]
         md += _table(("where", "claim of the paper", "paper", "ours", "verdict", "tolerance",
                       "reason"),
                      [(c.section, c.text, c.paper, c.ours, f"**{c.verdict}**", c.tolerance,

@@ -28,6 +28,9 @@ _GAMMA_C_REASON = ("Γ_c is not given by the paper (we use 1 N·m, spec §2) and
                    "near saturation. No single Γ_c reproduces the whole row: sweeping Γ_c over "
                    "1.0–2.0 N·m at λ = 0.8, e_p reaches 0.65° only at Γ_c ≈ 1.9 N·m, where the "
                    "run saturates and loses the contact force (e_f ≈ 18 N, not 0.81 N)")
+#: what a reason says instead of repeating that paragraph (it is printed once, under Table III)
+_GAMMA_C_SEE = ("The unknown Coulomb torque Γ_c is the likely cause: see the Γ_c note under "
+                "Table III")
 
 
 def _rel(ours: float, paper: float) -> float:
@@ -99,7 +102,7 @@ def table3_report(runs: dict) -> StudyReport:
             reason = ""
             if not ok:
                 reason = (f"{rel:+.0%} at λ = {lam0:g}. " + (
-                    _GAMMA_C_REASON if key == "without_do" else
+                    _GAMMA_C_SEE if key == "without_do" else
                     "Not known for certain: the paper leaves Γ_c, θe and the simulation details "
                     "open (spec §2); our runs follow the spec's reading"))
             if column == "rmse":
@@ -120,11 +123,11 @@ def table3_report(runs: dict) -> StudyReport:
         verdict, reason = "reproduced", ""
         if not holds[lam0]:
             verdict = "not supported"
-            reason = f"at λ = {lam0:g} the run without DO has the smaller {name}. {_GAMMA_C_REASON}"
+            reason = f"at λ = {lam0:g} the run without DO has the smaller {name}. {_GAMMA_C_SEE}"
         elif ratio[lam0] < 0.5 * paper_ratio:
             verdict = "differs"
             reason = (f"the direction holds but the margin is far smaller than the paper's "
-                      f"(×{ratio[lam0]:.2f} vs ×{paper_ratio:.2f}). {_GAMMA_C_REASON}")
+                      f"(×{ratio[lam0]:.2f} vs ×{paper_ratio:.2f}). {_GAMMA_C_SEE}")
         rep.claims.append(Claim(
             section="Table III / §6.6",
             text=f"The APIDSMC with DO has the smaller {phase} than without DO",
@@ -136,6 +139,8 @@ def table3_report(runs: dict) -> StudyReport:
     rep.notes.append("The paper's Table III header is garbled ('RMSE RMSV e_f e_p'); it is read "
                      "as (e_p, e_f, RMSE, RMSV), the only order in which e_p + e_f = RMSE "
                      "(spec §6). The paper does not state the table's λ.")
+    rep.notes.append("Γ_c note (the reason behind the Table III and §6.6 claims that name it): "
+                     + _GAMMA_C_REASON + ".")
     return rep
 
 
@@ -250,15 +255,15 @@ def observer_nominal_report(runs: dict, meas: dict) -> StudyReport:
         "state; with DO it settles (Fig. 14b)", "qualitative",
         ratio("force_std_tail_N"), "std of F_e over the last 3 s", 2.0,
         f"not seen at λ = {lam0:g}: without DO the force is as steady as with it. "
-        + _GAMMA_C_REASON)
+        + _GAMMA_C_SEE)
     add("The coupling-torque fluctuation of the classical APIDSMC, especially in free motion, is "
         "much larger (Fig. 14c)", "'much larger'",
         ratio("torque_fluct_free_Nm"), "RMS of Γ_l about its 0.1-s moving average before contact",
-        2.0, "larger without DO, but by less than a factor of 2. " + _GAMMA_C_REASON)
+        2.0, "larger without DO, but by less than a factor of 2. " + _GAMMA_C_SEE)
     add("The control voltage with DO is much smoother, with less oscillation (Fig. 14e)",
         f"RMSV ×{TABLE_III['without_do']['rmsv_V'] / TABLE_III['with_do']['rmsv_V']:.2f} "
         "(Table III)", ratio("du_rms_V_per_s"), "RMS of du/dt", 2.0,
-        "smoother with DO, but by far less than the paper's margin. " + _GAMMA_C_REASON)
+        "smoother with DO, but by far less than the paper's margin. " + _GAMMA_C_SEE)
     chat = {lam: meas[(lam, "with_do")]["sigma_sign_changes_per_s"] for lam in lams}
     rep.claims.append(Claim(
         section="§6.6", text="Chattering is eliminated by the DO and the boundary layer sat(σ) "

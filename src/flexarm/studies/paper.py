@@ -435,7 +435,7 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
 
 # --------------------------------------------------------------------------- figures
 def _figures(study: PaperStudy, table, traces, base=None) -> dict:
-    """The study's paper figure from its traces: failed runs dashed, stamped with ``base``."""
+    """The study's paper figure from its traces: failed runs dash-dotted, stamped with ``base``."""
     from .. import plots
     from .figures import failed_runs
 
