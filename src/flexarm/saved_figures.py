@@ -132,7 +132,8 @@ def _paper(directory: Path, manifest: dict, table, metrics, base) -> dict:
     from .studies.paper import PAPER_STUDIES, _add_measures, _figures
 
     config = manifest.get("config", {})
-    keys = [k for k, _ in config.get("groups", [])] + [k for k, _ in config.get("perturb", [])]
+    # the perturbed keys first (the heatmap's axes), then the groups (e.g. F_d: averaged)
+    keys = [k for k, _ in config.get("perturb", [])] + [k for k, _ in config.get("groups", [])]
     keys = [k for k in keys if table[k].nunique() > 1] or keys[:1]
     figures = {f"study-{m}": sweep_figure(table, keys, m, base=base,
                                           title=f"{manifest.get('name')} study: {m}")

@@ -86,3 +86,7 @@ def test_constant_and_empty_columns_are_dropped_and_the_constants_named():
     shown, same = run_table(table)
     assert list(shown.columns) == ["run", "e_p_deg [deg]"]
     assert same == {"controller.desired_force [N]": 20.0}
+    # equal as shown (4 significant digits): filler too
+    table["e_f_N"] = [1.23441, 1.23449]
+    shown, same = run_table(table)
+    assert "e_f_N [N]" not in shown.columns and same["e_f_N [N]"] == 1.23441

@@ -133,3 +133,18 @@ def test_an_unknown_metric_names_the_valid_ones(grid_dir, tmp_path):
     text = " ".join(res.output.split())
     assert "--metric 'e_q': not a metric of this study" in text and "rmsv_V" in text
     assert "controller.desired_force" not in text.split("valid metrics are")[1]
+
+
+def test_a_paper_study_directory_gives_its_metric_and_paper_figures(tmp_path):
+    from flexarm.studies.paper import run_paper_study
+
+    report = run_paper_study("payload", duration=5.0, directory=tmp_path / "p")
+    figs = figures_of(tmp_path / "p", ["e_p_deg"])
+    assert set(figs) == {"study-e_p_deg", "fig11"}
+    line = figs["study-e_p_deg"].axes[0].get_lines()[0]
+    table = report.table.sort_values("plant.link.tip_mass")
+    np.testing.assert_allclose(line.get_xdata(), table["plant.link.tip_mass"])
+    failed = failed_runs(report.table)
+    labels = [ln.get_label() for ln in figs["fig11"].axes[0].get_lines()]
+    assert sum(lab.endswith("(task failed)") for lab in labels) == len(failed)
+    assert _stamp(figs["fig11"]).startswith("base scenario: λ = 0.8, F_d = 20 N")

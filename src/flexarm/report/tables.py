@@ -1,7 +1,8 @@
 """A study's run table as the report shows it: units in the column headers, no filler columns.
 
-* a column whose every value is the same (or empty) is left out; the constant ones with a
-  value are named once above the table ("same in every run: …"), the empty ones not at all;
+* a column whose every value is the same as shown (4 significant digits) or empty is left
+  out; the constant ones with a value are named once above the table ("same in every run:
+  …"), the empty ones not at all;
 * a header gets its unit: a metric from the suffix of its name (``e_p_deg`` → ``[deg]``,
   ``force_error_final_pct`` → ``[%]``), a scenario key from its field's description in the
   parameter classes (``plant.link.tip_mass`` → ``[kg]``), a relative change (``…:pct``) ``[%]``.
@@ -56,11 +57,18 @@ def header(name: str) -> str:
     return f"{name} [{unit}]" if unit else str(name)
 
 
+def shown(value) -> str:
+    """A cell as the report writes it (floats to 4 significant digits)."""
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
 def _constant(column) -> tuple[bool, object]:
+    """(whether every shown value is the same or empty, that value); compared as shown, so a
+    metric equal to 4 digits in every run is filler too."""
     values = column.dropna()
     if values.astype(str).str.strip().eq("").all():
         return True, None  # empty
-    distinct = values.astype(str).unique()
+    distinct = {shown(v) for v in values.tolist()}
     return (len(distinct) == 1 and len(values) == len(column)), values.iloc[0]
 
 
