@@ -25,9 +25,19 @@ def cli(*args):
 
 
 def _stamp(fig) -> str:
-    texts = [t.get_text() for t in fig.texts if t.get_gid() == STAMP_GID]
+    """The stamp's text, checked to cover neither a panel nor a legend."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    texts = [t for t in fig.texts if t.get_gid() == STAMP_GID]
     assert len(texts) == 1, [t.get_text() for t in fig.texts]
-    return texts[0]
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    box = texts[0].get_window_extent(renderer)
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+    for other in [ax.bbox for ax in fig.axes] + [lg.get_window_extent(renderer)
+                                                 for lg in legends]:
+        assert not box.overlaps(other), "the stamp covers a panel or a legend"
+    return texts[0].get_text()
 
 
 @pytest.fixture(scope="module")

@@ -189,8 +189,6 @@ def mc_figure(table, metric: str, *, base=None, title: str = ""):
     hist.set_xlabel(metric)
     hist.set_ylabel("runs")
     hist.set_title("(a) histogram", loc="left", fontsize=10)
-    hist.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), ncols=2, fontsize=8,
-                borderaxespad=0.0)
     xs = np.sort(finite)
     if xs.size:
         cdf.step(xs, np.arange(1, xs.size + 1) / xs.size, where="post", color="black",
@@ -202,8 +200,10 @@ def mc_figure(table, metric: str, *, base=None, title: str = ""):
     cdf.set_xlabel(metric)
     cdf.set_ylabel("fraction of runs ≤ x")
     cdf.set_title("(b) empirical CDF", loc="left", fontsize=10)
-    cdf.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), ncols=2, fontsize=8,
-               borderaxespad=0.0)
+    # one legend for both panels, below them on the left (the stamp takes the right corner)
+    handles = [h for ax in (hist, cdf) for h in ax.get_legend_handles_labels()[0]]
+    labels = [lab for ax in (hist, cdf) for lab in ax.get_legend_handles_labels()[1]]
+    fig.legend(handles, labels, loc="outside lower left", ncols=2, fontsize=8)
     for ax in (hist, cdf):
         ax.grid(True, alpha=0.3)
     fig.suptitle((title or f"{metric}: {len(table)} Monte Carlo runs") + _missing(table, metric),
