@@ -75,6 +75,7 @@ def test_units_of_columns():
     assert unit_of("plant.environment.stiffness") == "N/m"
     assert unit_of("plant.motor.viscous_friction:pct") == "%"
     assert unit_of("label") is None and header("status") == "status"
+    assert unit_of("k_s") is None  # a gain ending in "_s" is not a time
 
 
 def test_constant_and_empty_columns_are_dropped_and_the_constants_named():

@@ -16,11 +16,13 @@ import re
 SUFFIX_UNITS = (("_deg_s", "deg/s"), ("_V_per_s", "V/s"), ("_deg", "deg"), ("_Nm", "N·m"),
                 ("_pct", "%"), ("_N", "N"), ("_V", "V"), ("_s", "s"))
 
-#: metrics whose name carries no suffix
-NAMED_UNITS = {"rmse": "deg+N", "n_separations": "count", "lambda_hat_final": "-"}
+#: names the suffix rule would get wrong or cannot know (None: no unit shown)
+NAMED_UNITS = {"rmse": "deg+N", "n_separations": "count", "lambda_hat_final": "-",
+               "k_s": None}  # k_s: the sliding gain, not a time
 
 #: identity and bookkeeping columns never listed as "same in every run"
-_BOOKKEEPING = ("seed", "sample", "message", "failure_time_s", "verdict_failures")
+_BOOKKEEPING = ("seed", "sample", "message", "failure_time_s", "verdict_failures",
+                "nominal_run")
 
 _UNIT_IN_DESCRIPTION = re.compile(r"\[([^\[\]]+)\]\s*$")
 
