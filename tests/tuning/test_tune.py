@@ -35,7 +35,7 @@ def problem(base, params=("controller.k_s=0.01:10:log",), **kw):
         base, dists=["plant.link.tip_mass=rel(20%)"], samples=1, seed=1))
     return TuneProblem(base=base, params=ps,
                        objective=parse_objective(kw.pop("objective", "e_p_deg+0.1*rmsv_V"),
-                                                 METRIC_NAMES),
+                                                 study_mod.objective_metrics()),
                        variants=variants, baseline=check_space(base, list(ps)), **kw)
 
 
@@ -135,6 +135,9 @@ def test_cli_json_and_validate(tmp_path):
     (["-p", "controller.k_s=1:2", "--robust", "median"], "worst, cvar90, mean"),
     (["-p", "controller.k_s=1:2", "--corners", "nope"], "--corners 'nope'"),
     (["--recipe", "nope"], "valid recipes are paper-claims"),
+    (["-p", "controller.k_s=1:2", "--no-worse", "e_p_deg,t_contact_s"],
+     "--no-worse 't_contact_s'"),
+    (["-p", "controller.k_s=1:2", "--corners", "payload:-1"], "not a number > 0"),
     ([], "no search space"),
 ])
 def test_cli_bad_input_is_one_line_exit_2(tmp_path, extra, what):
@@ -172,3 +175,57 @@ def test_infeasible_trials_keep_a_slope(base, monkeypatch):
         assert not r["feasible"] and r["value"] > PENALTY
         scores.append(r["value"])
     assert scores[0] < scores[1] == scores[2]
+
+
+def test_no_worse_than_baseline_runs_it_in_the_same_batch(base, monkeypatch):
+    """--no-worse: the scenario's own gains run as the last run of every trial's batch; its
+    nominal metrics are the limits (trial 0 meets them with equality, bit for bit)."""
+    from flexarm.studies import runner
+
+    seen = []
+    real = runner.run_chunk
+    monkeypatch.setattr(runner, "run_chunk",
+                        lambda s, v, *a, **k: seen.append(len(v)) or real(s, v, *a, **k))
+    keys = ("e_p_deg", "rmsv_V")
+    pr = problem(base, no_worse=keys)
+    own = study_mod.evaluate(pr, {"controller.k_s": 0.1})
+    assert seen == [len(pr.variants) + 1]                     # one batch, one extra run
+    assert own["feasible"], own["violations"]
+    assert own["baseline_limits"] == {k: own["metrics"][k] for k in keys}
+    outs = [study_mod.evaluate(pr, {"controller.k_s": ks}) for ks in (0.02, 3.0)]
+    for o in outs:
+        assert o["baseline_limits"] == own["baseline_limits"]
+        worse = [k for k in keys if o["metrics"][k] > own["metrics"][k]]
+        assert o["feasible"] == (not worse)
+        assert all(any(f"nominal {k}" in v for v in o["violations"]) for k in worse)
+    assert not all(o["feasible"] for o in outs)               # the constraint bites
+    free = study_mod.evaluate(problem(base), {"controller.k_s": 3.0})
+    assert free["baseline_limits"] == {}
+
+
+def test_objective_reads_the_nominal_run_and_corner_scales(base):
+    """nominal_<metric> is the nominal run's value in every run; a corner study's scale
+    divides its runs' values (a shared corner takes the smaller scale)."""
+    import numpy as np
+
+    from flexarm.tuning.robust import SCALE, corner_variants
+
+    corners = corner_variants(base, "payload:0.7,payload-motor:0.6")
+    by_label = {v.label: v.params.get(SCALE) for v in corners}
+    assert by_label["§6.3 tip_mass -50%"] == 0.7
+    assert by_label["§6.3 tip_mass -25%"] == 0.7
+    assert by_label["§6.5 tip_mass -25%"] == 0.6          # §6.5's own run of that corner
+    assert by_label["§6.5 tip_mass -25%, viscous_friction +10%"] == 0.6
+    twice = corner_variants(base, "payload:0.7,payload:0.5")   # the same runs: the smaller
+    assert [v.params[SCALE] for v in twice] == [0.5] * 4
+    variants = (uncertainty_set(base)[0], *corners[:3])
+    names = study_mod.objective_metrics()
+    pr = problem(base, variants=variants, objective="nominal_e_p_deg")
+    o = study_mod.evaluate(pr, {"controller.k_s": 0.1})
+    scales = np.array([v.params[SCALE] for v in variants[1:]])
+    assert o["robust_value"] == pytest.approx(o["metrics"]["e_p_deg"] / scales.min())
+    pr2 = TuneProblem(base=base, params=pr.params, variants=variants, baseline=pr.baseline,
+                      objective=parse_objective("e_p_deg - nominal_e_p_deg", names))
+    assert study_mod.evaluate(pr2, {"controller.k_s": 0.1})["nominal_value"] == 0.0
+    with pytest.raises(Exception, match="scale 'x'"):
+        corner_variants(base, "payload:x")

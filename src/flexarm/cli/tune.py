@@ -18,7 +18,8 @@ def tune_(
         help="A searched scenario key, e.g. controller.k_s=0.01:10:log. Repeatable."),
     objective: str | None = typer.Option(
         None, "--objective", metavar="EXPR", help="Metrics, numbers, + - * / **, max/min/abs, "
-        "e.g. 'e_p_deg+0.1*rmsv_V' (default e_p_deg + e_f_N/20)."),
+        "e.g. 'e_p_deg+0.1*rmsv_V' (default e_p_deg + e_f_N/20); nominal_<metric> is the "
+        "nominal run's."),
     dist: list[str] | None = typer.Option(
         None, "--dist", metavar="KEY=DIST", help="Robust over Monte Carlo samples of the true "
         "plant, as flexarm mc: plant.link.tip_mass=rel(50%). Repeatable."),
@@ -26,7 +27,8 @@ def tune_(
                                        help="Samples of --dist (seeded by --seed)."),
     corners: str | None = typer.Option(
         None, "--corners", metavar="SET", help="Robust over the corners of the paper's studies: "
-        "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor."),
+        "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor; a study's runs "
+        "may be scaled: payload:0.7,motor:0.8 (objective ÷ scale)."),
     robust: str = typer.Option("worst", "--robust", help="Aggregate: worst, cvar90, mean."),
     max_saturation: float | None = typer.Option(
         None, "--max-saturation", metavar="S", min=0.0,
@@ -34,6 +36,10 @@ def tune_(
     max_force_error: float | None = typer.Option(
         None, "--max-force-error", metavar="P", min=0.0,
         help="Infeasible when a run's final force is more than P % off F_d."),
+    no_worse: list[str] | None = typer.Option(
+        None, "--no-worse", metavar="METRIC[,METRIC…]", help="Infeasible when the nominal "
+        "run's metric is larger than with the scenario's own gains (run in the same batch), "
+        "e.g. e_p_deg,e_f_N,rmse,rmsv_V. Repeatable."),
     recipe: str | None = typer.Option(None, "--recipe", help="A shipped problem: paper-claims "
                                       "(its options are defaults; yours override them)."),
     trials: int = typer.Option(20, "--trials", "-n", min=1, help="Completed trials wanted "
@@ -53,13 +59,13 @@ def tune_(
         except ImportError:
             raise _Exit(EXIT_BAD_INPUT, "flexarm tune needs Optuna and cmaes: pip install "
                         "'flexarm[tune]'") from None
-        from ..sim.batch import METRIC_NAMES
         from ..tuning.expr import parse_objective
         from ..tuning.outputs import summary, write_outputs
         from ..tuning.recipes import recipe as get_recipe
         from ..tuning.robust import AGGREGATES, uncertainty_set
         from ..tuning.space import check_space, parse_param
-        from ..tuning.study import TuneProblem, completed, run_tune
+        from ..tuning.study import (TuneProblem, check_no_worse, completed, objective_metrics,
+                                    run_tune)
 
         quiet = _quiet(quiet)
         r = get_recipe(recipe) if recipe else {}
@@ -70,12 +76,14 @@ def tune_(
         params = [parse_param(p) for p in (param or r.get("params", []))]
         baseline = check_space(s, params)
         obj = parse_objective(objective or r.get("objective", "e_p_deg + e_f_N/20"),
-                              METRIC_NAMES)
+                              objective_metrics())
         variants = uncertainty_set(s, dists=list(dist or ()), samples=robust_samples, seed=seed,
                                    corners=corners or r.get("corners"))
         problem = TuneProblem(
             base=s, params=tuple(params), objective=obj, variants=tuple(variants),
             robust=robust, seed=seed, baseline=baseline,
+            no_worse=check_no_worse([n for x in (no_worse or r.get("no_worse", []))
+                                     for n in x.split(",") if n.strip()]),
             max_saturation=max_saturation if max_saturation is not None
             else r.get("max_saturation"),
             max_force_error=max_force_error if max_force_error is not None

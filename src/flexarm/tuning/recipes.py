@@ -1,13 +1,24 @@
 """Shipped tuning problems (``flexarm tune SCENARIO --recipe NAME``).
 
 ``paper-claims`` asks whether any APIDSMC + DO gains meet the paper's §6.3–6.5 robustness
-claims: the seven gains of Table II on log ranges (a decade each way), the worst case over
-the corners of §6.3 (m ±25/50 %), §6.4 (J, v ±20 %) and §6.5 (m ±25 % × v ±10 %) of the
-free-motion tracking error max |θd − θt| before contact (the batch kernel keeps no traces;
-the paper's deviation from the nominal run is at most the sum of two such errors), every
-run completed with its final force within 5 % of F_d (contact kept). The nominal Table III
-metrics of every trial are recorded (``nominal.e_p_deg`` … in ``trials.parquet``) to compare
-with Table II's gains.
+claims while keeping the nominal Table III metrics at least as good as Table II's:
+
+* the seven gains of Table II on log ranges (about a decade each way), trial 0 Table II's;
+* the claims' measure is max |θt − θt,nominal| before the first contact (the deviation of
+  the tip from the nominal run's, :mod:`flexarm.studies.paper`). The batch kernel keeps no
+  traces, so a trial bounds it by the triangle inequality with the kernel's free-motion
+  tracking errors: max |θt − θt,nom| ≤ max |θd − θt| + max |θd − θt,nom| (each before its
+  own contact, a window no shorter than the common one), i.e. the objective
+  ``free_tracking_error_max_deg + nominal_free_tracking_error_max_deg``;
+* each corner's bound is divided by its claim (``--corners payload:0.7,motor:0.8,
+  payload-motor:0.6``: §6.3 m ±25/50 % ≤ 0.7°, §6.4 J, v ±20 % ≤ 0.8°, §6.5 m ±25 % ×
+  v ±10 % ≤ 0.6°; a corner in two studies takes the smaller), and the worst is taken: a
+  value ≤ 1 proves every claim holds; above 1 they may still hold (the bound is loose by
+  up to the nominal run's own tracking error, see the traces of ``flexarm study``);
+* every run completed (§6.4's "stable"), with its final force within 5 % of F_d (contact
+  kept);
+* ``--no-worse e_p_deg,e_f_N,rmse,rmsv_V``: the nominal run no worse on Table III's four
+  metrics than Table II's gains, run in the same batch.
 """
 
 from __future__ import annotations
@@ -22,10 +33,11 @@ RECIPES: dict[str, dict] = {
                    "controller.k1=0.25:25:log", "controller.eta1=2000:200000:log",
                    "controller.eta2=0.3:30:log", "controller.eta3=160:16000:log",
                    "controller.observer_gain=0.45:45:log"],
-        "objective": "free_tracking_error_max_deg",
-        "corners": "paper-claims",
+        "objective": "free_tracking_error_max_deg + nominal_free_tracking_error_max_deg",
+        "corners": "payload:0.7,motor:0.8,payload-motor:0.6",
         "robust": "worst",
         "max_force_error": 5.0,
+        "no_worse": ["e_p_deg", "e_f_N", "rmse", "rmsv_V"],
     },
 }
 

@@ -7,25 +7,58 @@ The set is the nominal run (the true plant as designed) followed by perturbed tr
 (:data:`flexarm.studies.paper.PAPER_STUDIES`, each relative change taken on *this*
 scenario's values). Aggregates over the perturbed runs: ``worst`` (the maximum), ``mean``,
 ``cvar90`` (the mean of the worst 10 %, at least one run).
+
+A study in ``--corners`` may carry a scale, ``payload:0.7,motor:0.8``: its runs' objective
+values are divided by it before the aggregate (a claim's bound: the aggregate is then the
+worst fraction of its bound, ≤ 1 when every claim holds). A corner shared by two studies
+keeps the smaller scale (the stricter bound).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..studies.runner import Variant
 
-__all__ = ["AGGREGATES", "CORNER_SETS", "aggregate", "corner_variants", "uncertainty_set"]
+__all__ = ["AGGREGATES", "CORNER_SETS", "SCALE", "aggregate", "corner_variants",
+           "uncertainty_set"]
 
 AGGREGATES = ("worst", "cvar90", "mean")
 #: ``--corners`` names: a set of the paper's studies
 CORNER_SETS = {"paper": ("environment", "payload", "motor", "payload-motor"),
                "paper-claims": ("payload", "motor", "payload-motor")}
 NOMINAL = Variant(overrides=(), label="nominal")
+#: a variant's ``params`` key: its objective value is divided by this before the aggregate
+SCALE = "objective_scale"
+
+
+def _parse_corners(names) -> list[tuple[str, float | None]]:
+    """``paper-claims`` / ``payload,motor`` / ``payload:0.7,motor:0.8`` → (study, scale)."""
+    if not isinstance(names, str):
+        return [(n, None) for n in names]
+    if names in CORNER_SETS:
+        return [(n, None) for n in CORNER_SETS[names]]
+    out = []
+    for item in (x.strip() for x in names.split(",")):
+        if not item:
+            continue
+        name, sep, raw = item.partition(":")
+        scale = None
+        if sep:
+            try:
+                scale = float(raw)
+            except ValueError:
+                scale = float("nan")
+            if not (math.isfinite(scale) and scale > 0):
+                raise ParameterError(f"--corners {item!r}: the scale {raw.strip()!r} is not "
+                                     "a number > 0 (STUDY:SCALE, e.g. payload:0.7)")
+        out.append((name.strip(), scale))
+    return out
 
 
 def aggregate(values, how: str) -> float:
@@ -50,14 +83,9 @@ def corner_variants(base, names) -> list[Variant]:
     from ..studies.paper import PAPER_STUDIES
     from ..studies.sweep import base_value, format_value
 
-    if isinstance(names, str):
-        if names in CORNER_SETS:
-            names = CORNER_SETS[names]
-        else:
-            names = [n.strip() for n in names.split(",") if n.strip()]
     out: list[Variant] = []
-    seen: set[tuple] = set()
-    for name in names:
+    seen: dict[tuple, int] = {}
+    for name, scale in _parse_corners(names):
         if name not in PAPER_STUDIES or not PAPER_STUDIES[name].perturb:
             valid = [*CORNER_SETS, *(n for n, s in PAPER_STUDIES.items() if s.perturb)]
             raise ParameterError(f"--corners {name!r}: valid values are {', '.join(valid)} "
@@ -75,13 +103,19 @@ def corner_variants(base, names) -> list[Variant]:
                 over = {**group, **{k: bases[k] * (1.0 + p / 100.0) for k, p in rel.items()}}
                 ident = tuple(sorted((k, round(float(v), 12)) for k, v in over.items()))
                 if ident in seen:
+                    i = seen[ident]
+                    old = out[i].params.get(SCALE)
+                    if scale is not None and (old is None or scale < old):
+                        out[i] = replace(out[i], params={**out[i].params, SCALE: scale})
                     continue
-                seen.add(ident)
+                seen[ident] = len(out)
                 label = f"{study.section} " + ", ".join(
                     f"{k.rsplit('.', 1)[-1]} {p:+g}%" for k, p in rel.items() if p) + (
                     (" " if any(rel.values()) else "") +
                     ", ".join(f"{k.rsplit('.', 1)[-1]}={v:g}" for k, v in group.items()))
                 params = {**{k + ":pct": p for k, p in rel.items()}, **group}
+                if scale is not None:
+                    params[SCALE] = scale
                 out.append(Variant(overrides=tuple(f"{k}={format_value(v)}"
                                                    for k, v in over.items()),
                                    params=params, label=label.strip()))

@@ -4,9 +4,21 @@ A trial sets the searched keys on the design (:func:`flexarm.io.scenario.apply_o
 runs the nominal plant and the uncertainty set (:mod:`.robust`) in one call of the batch
 kernel (:func:`flexarm.studies.runner.run_chunk` → :func:`flexarm.sim.batch.simulate_batch`),
 evaluates the objective per run and aggregates it. Constraints (every run completed, time
-at saturation ≤ S s, |final force error| ≤ P %) make a trial *infeasible*: its value is
-``PENALTY`` plus the size of the violation (so CMA-ES still sees a slope), and the reasons
-are recorded in the trial's user attributes.
+at saturation ≤ S s, |final force error| ≤ P %, nominal metrics no worse than with the
+scenario's own gains) make a trial *infeasible*: its value is ``PENALTY`` plus the size of
+the violation (so CMA-ES still sees a slope), and the reasons are recorded in the trial's
+user attributes.
+
+"No worse than the baseline" (``no_worse``, ``--no-worse e_p_deg,e_f_N``): the batch of a
+trial also runs the scenario's own gains on the nominal plant (:func:`baseline_variant`,
+the last run of the batch), and each named metric of the trial's nominal run must not
+exceed that run's. Both come out of the same kernel call, so for the scenario's own gains
+(trial 0) the two runs are equal bit for bit and the constraint holds with equality.
+
+The objective may read the nominal run's metrics in every run (``nominal_<metric>``, e.g.
+``free_tracking_error_max_deg + nominal_free_tracking_error_max_deg``), and each perturbed
+run's value is divided by its variant's ``objective_scale`` (:data:`SCALE`, from
+``--corners payload:0.7,…``) before the aggregate.
 
 Trials live in Optuna's RDB storage, ``DIR/tune.db`` (SQLite). The study's name is a hash
 of everything that determines the trials, so the same command resumes the same study: the
@@ -29,14 +41,57 @@ import numpy as np
 
 from ..errors import ParameterError
 from .expr import Objective
-from .robust import aggregate
+from .robust import SCALE, aggregate
 from .space import Param
 
-__all__ = ["PENALTY", "TuneProblem", "evaluate", "open_study", "run_tune"]
+__all__ = ["LOWER_IS_BETTER", "NOMINAL_PREFIX", "PENALTY", "TuneProblem", "baseline_variant",
+           "check_no_worse", "evaluate", "objective_metrics", "open_study", "run_tune"]
 
 PENALTY = 1e6
 DB_NAME = "tune.db"
 MAX_TRIALS = 1_000_000
+#: an objective name ``nominal_<metric>`` is the nominal run's metric, in every run
+NOMINAL_PREFIX = "nominal_"
+#: the metrics ``no_worse`` accepts: the ones where smaller is better
+LOWER_IS_BETTER = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
+                   "n_separations", "free_tracking_error_max_deg", "force_error_last_max_N")
+BASELINE_LABEL = "scenario's own gains, nominal plant"
+
+
+def objective_metrics() -> tuple[str, ...]:
+    """The names an objective may use: the kernel's metrics and ``nominal_<metric>``."""
+    from ..sim.batch import METRIC_NAMES
+
+    return (*METRIC_NAMES, *(NOMINAL_PREFIX + m for m in METRIC_NAMES))
+
+
+def check_no_worse(names) -> tuple[str, ...]:
+    """The ``--no-worse`` metrics, checked (one ParameterError naming the bad one)."""
+    if isinstance(names, str):
+        names = [n.strip() for n in names.split(",")]
+    out = []
+    for n in (str(x).strip() for x in names):
+        if n not in LOWER_IS_BETTER:
+            raise ParameterError(f"--no-worse {n!r}: valid metrics (smaller is better) are "
+                                 f"{', '.join(LOWER_IS_BETTER)}")
+        if n not in out:
+            out.append(n)
+    return tuple(out)
+
+
+def _design_key(key: str) -> str:
+    # a plant key sets the design (plant and controller's model) as trial 0 does
+    return "design." + key.removeprefix("plant.") if key.startswith("plant.") else key
+
+
+def baseline_variant(baseline: dict):
+    """The run of the scenario's own gains on the nominal plant, as a variant of any trial's
+    scenario (its searched keys set back; ``plant.`` keys as ``design.``, both models)."""
+    from ..studies.runner import Variant
+    from ..studies.sweep import format_value
+
+    return Variant(overrides=tuple(f"{_design_key(k)}={format_value(v)}"
+                                   for k, v in baseline.items()), label=BASELINE_LABEL)
 
 
 @dataclass(frozen=True)
@@ -52,6 +107,7 @@ class TuneProblem:
     max_force_error: float | None = None
     seed: int = 0
     baseline: dict = field(default_factory=dict)
+    no_worse: tuple[str, ...] = ()    # nominal metrics ≤ the scenario's own gains'
 
     def key(self) -> str:
         from ..io.scenario import scenario_to_toml
@@ -61,6 +117,11 @@ class TuneProblem:
                 "robust": self.robust, "max_saturation": self.max_saturation,
                 "max_force_error": self.max_force_error, "seed": self.seed,
                 "variants": [list(v.overrides) for v in self.variants]}
+        scales = [v.params.get(SCALE) for v in self.variants]
+        if any(x is not None for x in scales):  # absent: the key of a study before them
+            head["scales"] = scales
+        if self.no_worse:
+            head["no_worse"] = list(self.no_worse)
         h.update(json.dumps(head, sort_keys=True, default=str).encode())
         h.update(scenario_to_toml(self.base).encode())
         return h.hexdigest()[:16]
@@ -87,13 +148,22 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
     except ParameterError as exc:
         return {"value": PENALTY * 10, "feasible": False, "nominal_value": float("nan"),
                 "robust_value": float("nan"), "violations": [" ".join(str(exc).split())],
-                "metrics": {}}
-    df, _ = run_chunk(s, list(problem.variants), 0, threads=threads)
+                "metrics": {}, "baseline_limits": {}}
+    runs = list(problem.variants)
+    if problem.no_worse:
+        runs.append(baseline_variant(problem.baseline))
+    df, _ = run_chunk(s, runs, 0, threads=threads)
+    n = len(problem.variants)
+    base_row = df.iloc[n:]
+    df = df.iloc[:n]
     valid = (df["status"] != "invalid").to_numpy()
     metrics = {k: df[k].to_numpy(dtype=float) for k in METRIC_NAMES}
-    per_run = np.asarray(problem.objective.evaluate(metrics), dtype=float) * np.ones(len(df))
+    names = {**metrics, **{NOMINAL_PREFIX + k: np.full(n, v[0]) for k, v in metrics.items()}}
+    per_run = np.asarray(problem.objective.evaluate(names), dtype=float) * np.ones(n)
+    scale = np.array([float(v.params.get(SCALE, 1.0)) for v in problem.variants])
     nominal = float(per_run[0])
-    robust = (aggregate(per_run[1:][valid[1:]], problem.robust) if problem.robust_runs
+    scaled = per_run / scale
+    robust = (aggregate(scaled[1:][valid[1:]], problem.robust) if problem.robust_runs
               else nominal)
     violations, excess = [], 0.0
     status = df["status"].to_numpy()
@@ -123,6 +193,17 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
             violations.append(f"final force error up to {float(np.nanmax(errs)):.3g} % > "
                               f"{problem.max_force_error:g} % in {int(np.sum(over > 0))} run(s)")
             excess += float(np.sum(over)) / max(problem.max_force_error, 1e-3)
+    limits = {}
+    if problem.no_worse:
+        b_ok = str(base_row["status"].iloc[0]) == "completed"
+        for k in problem.no_worse:
+            lim, got = float(base_row[k].iloc[0]), float(metrics[k][0])
+            limits[k] = lim
+            if not b_ok or not np.isfinite(lim):
+                continue  # the baseline itself gives no limit: nothing to be worse than
+            if not np.isfinite(got) or got > lim:
+                violations.append(f"nominal {k} = {got:.4g} > {lim:.4g} (scenario's own gains)")
+                excess += ((got - lim) / max(abs(lim), 1e-9) if np.isfinite(got) else 1.0)
     value = robust if problem.robust_runs else nominal
     if not np.isfinite(value) and not violations:
         violations.append("the objective is not finite")
@@ -132,7 +213,8 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
         value = PENALTY * (1.0 + min(float(excess), 1e4))
     return {"value": float(value), "feasible": feasible, "nominal_value": nominal,
             "robust_value": float(robust), "violations": violations,
-            "metrics": {k: float(metrics[k][0]) for k in METRIC_NAMES}}
+            "metrics": {k: float(metrics[k][0]) for k in METRIC_NAMES},
+            "baseline_limits": limits}
 
 
 def _quiet_optuna():
@@ -226,8 +308,8 @@ def run_tune(problem: TuneProblem, directory, trials: int, *,
         trial.set_user_attr("host", host)
         values = {p.key: p.suggest(trial) for p in problem.params}
         out = evaluate(problem, values, threads=threads)
-        for k in ("feasible", "nominal_value", "robust_value", "violations"):
-            trial.set_user_attr(k, out[k])
+        for k in ("feasible", "nominal_value", "robust_value", "violations", "baseline_limits"):
+            trial.set_user_attr(k, out.get(k))
         trial.set_user_attr("metrics", out["metrics"])
         return out["value"]
 
