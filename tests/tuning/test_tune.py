@@ -229,3 +229,22 @@ def test_objective_reads_the_nominal_run_and_corner_scales(base):
     assert study_mod.evaluate(pr2, {"controller.k_s": 0.1})["nominal_value"] == 0.0
     with pytest.raises(Exception, match="scale 'x'"):
         corner_variants(base, "payload:x")
+
+
+def test_two_workers_share_one_study(base, tmp_path):
+    """--workers 2: two processes on the one SQLite storage end with exactly n completed
+    trials, numbered 0…n−1 once each, the baseline once, both workers at work, no point
+    proposed twice; a rerun with more trials continues the same study."""
+    pr = problem(base, variants=tuple(uncertainty_set(base, corners="payload")))
+    st = run_tune(pr, tmp_path, 8, workers=2)
+    done = completed(st)
+    assert len(done) == 8 == len(st.get_trials())
+    assert sorted(t.number for t in done) == list(range(8))
+    assert [bool(t.user_attrs.get("baseline")) for t in done].count(True) == 1
+    assert {t.user_attrs["worker"] for t in done} == {0, 1}
+    assert len({t.user_attrs["pid"] for t in done}) == 2
+    assert len({tuple(sorted(t.params.items())) for t in done}) == 8
+    more = completed(run_tune(pr, tmp_path, 11, workers=2))
+    assert sorted(t.number for t in more) == list(range(11))
+    assert {t.number: t.value for t in more if t.number < 8} == {t.number: t.value
+                                                                  for t in done}

@@ -159,6 +159,11 @@ def register(app: typer.Typer) -> None:
         duration: float | None = typer.Option(None, "--duration", help="Shorter runs [s] "
                                               "(> 4.5) for a quick look; the claims are "
                                               "about 10 s."),
+        scenario: str | None = typer.Option(None, "--scenario", metavar="SCENARIO",
+                                            help="The design the study starts from: a "
+                                                 "shipped name or a .toml (e.g. a tuned "
+                                                 "best.toml) [default paper-08]."),
+        set_: list[str] | None = _SET,
         quiet: bool = _QUIET,
         as_json: bool = _JSON,
         verbose: bool = _VERBOSE,
@@ -173,10 +178,19 @@ def register(app: typer.Typer) -> None:
 
                 raise ParameterError(f"study = {name!r}: unknown study; valid studies are "
                                      f"{', '.join(PAPER_STUDIES)}")
-            directory = output if output is not None else Path("flexarm-out") / f"study-{name}"
+            sets = list(set_ or ())
+            if output is not None:
+                directory = output
+            elif sets or scenario is not None:  # another design: its own default directory
+                import hashlib
+
+                tag = hashlib.sha256(json.dumps([scenario, sets]).encode()).hexdigest()[:10]
+                directory = Path("flexarm-out") / f"study-{name}-{tag}"
+            else:
+                directory = Path("flexarm-out") / f"study-{name}"
             report = run_paper_study(name, workers=workers, scheduler=scheduler,
                                      progress=_progress(quiet, as_json), duration=duration,
-                                     directory=directory)
+                                     directory=directory, sets=sets, scenario=scenario)
             paths = save_figures(report.figures, directory)
             report.table.to_csv(directory / "runs-with-claims-measures.csv", index=False)
             if as_json:

@@ -45,6 +45,8 @@ def tune_(
     trials: int = typer.Option(20, "--trials", "-n", min=1, help="Completed trials wanted "
                                "(a rerun resumes and only runs the missing ones)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the sampler and --dist."),
+    workers: int = typer.Option(1, "--workers", "-w", min=1, max=64, help="Processes sharing "
+                                "the study (one SQLite storage; each its own sampler seed)."),
     output: Path = typer.Option(..., "--output", "-o", metavar="DIR",
                                 help="The study (tune.db) and its outputs."),
     set_: list[str] | None = _SET,
@@ -90,7 +92,7 @@ def tune_(
             else r.get("max_force_error"))
         err = _console(stderr=True)
         if quiet:
-            study = run_tune(problem, output, trials)
+            study = run_tune(problem, output, trials, workers=workers)
         else:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -101,7 +103,7 @@ def tune_(
                 def on_trial(st, done: int, total: int):
                     bar.update(task, completed=done, description=_best_text(st))
 
-                study = run_tune(problem, output, trials, on_trial=on_trial)
+                study = run_tune(problem, output, trials, on_trial=on_trial, workers=workers)
         done = completed(study)
         written = write_outputs(problem, done, output)
         payload = summary(problem, done)

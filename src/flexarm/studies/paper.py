@@ -90,10 +90,12 @@ PAPER_STUDIES: dict[str, PaperStudy] = {
 }
 
 
-def _base(duration: float | None):
+def _base(duration: float | None, sets=(), scenario=None):
     from ..io.scenario import apply_overrides, load_scenario
 
-    base = load_scenario(BASE_SCENARIO)
+    base = load_scenario(BASE_SCENARIO if scenario is None else scenario)
+    if sets:  # as `flexarm run --set`: the design (plant and controller's model) changes
+        base = apply_overrides(base, list(sets))
     if duration is not None:
         if isinstance(duration, bool) or not isinstance(duration, (int, float)) \
                 or not math.isfinite(duration):
@@ -116,15 +118,21 @@ def _label(study: PaperStudy, group: dict, rel: dict) -> str:
     return ", ".join(parts)
 
 
-def paper_plan(name: str, *, duration: float | None = None, chunk_size: int = 16) -> StudyPlan:
-    """The :class:`~flexarm.studies.runner.StudyPlan` of a named paper study (with traces)."""
+def paper_plan(name: str, *, duration: float | None = None, chunk_size: int = 16,
+               sets=(), scenario=None) -> StudyPlan:
+    """The :class:`~flexarm.studies.runner.StudyPlan` of a named paper study (with traces).
+
+    ``scenario`` (a shipped name or a file; default ``paper-08``) and ``sets`` (``--set``
+    overrides of it, e.g. tuned gains) change the design every run starts from; the
+    perturbations are relative to its values.
+    """
     import itertools
 
     if name not in PAPER_STUDIES:
         raise ParameterError(f"study = {name!r}: unknown study; valid studies are "
                              f"{', '.join(PAPER_STUDIES)}")
     study = PAPER_STUDIES[name]
-    base = _base(duration)
+    base = _base(duration, sets, scenario)
     bases = {k: base_value(base, k) for k, _ in study.perturb}
     variants = []
     group_keys = [k for k, _ in study.groups]
@@ -457,20 +465,23 @@ def _figures(study: PaperStudy, table, traces) -> dict:
 
 def run_paper_study(name: str, *, workers: int | None = None, scheduler=None,
                     progress: bool = False, duration: float | None = None,
-                    directory=None) -> StudyReport:
+                    directory=None, sets=(), scenario=None) -> StudyReport:
     """Run one of :data:`PAPER_STUDIES`; returns its claims, figure and table.
 
     ``duration`` shortens the runs (seconds, > t_p = 4.5 s) for quick checks; the
     claims are about the paper's t_f = 10 s. ``directory`` keeps the study's files
     (and makes it resumable); ``workers``/``scheduler``: see
-    :func:`flexarm.studies.runner.run_plan`.
+    :func:`flexarm.studies.runner.run_plan`; ``sets``/``scenario``: see :func:`paper_plan`.
     """
-    plan = paper_plan(name, duration=duration)
+    plan = paper_plan(name, duration=duration, sets=sets, scenario=scenario)
     study = PAPER_STUDIES[name]
     result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                       progress=progress)
     table = _add_measures(result.table, result.traces, study)
     claims, notes = _claims(study, table)
+    if sets or scenario is not None:
+        notes.append(f"design: {scenario or BASE_SCENARIO}"
+                     + (f" with {', '.join(sets)}" if sets else ""))
     if duration is not None:
         notes.append(f"runs shortened to t_f = {duration:g} s (the paper's is 10 s)")
     figs = _figures(study, table, result.traces)

@@ -60,7 +60,21 @@ def summary(problem, trials) -> dict:
         "baseline_nominal_value": (_plain(base[0].user_attrs.get("nominal_value"))
                                    if base else None),
         "baseline_params": {k: _plain(v) for k, v in problem.baseline.items()},
+        "best_violations": list(best.user_attrs.get("violations") or []) if best else [],
+        "best_robust_value": _plain(best.user_attrs.get("robust_value")) if best else None,
+        "no_worse": list(getattr(problem, "no_worse", ())),
+        **_times(trials),
     }
+
+
+def _times(trials) -> dict:
+    """``trials_wall_s`` (first start to last completion, resumed pauses included) and
+    ``trials_compute_s`` (the trials' own durations, summed)."""
+    start = [t.datetime_start for t in trials if t.datetime_start]
+    end = [t.datetime_complete for t in trials if t.datetime_complete]
+    dur = [t.duration.total_seconds() for t in trials if t.duration]
+    return {"trials_wall_s": (max(end) - min(start)).total_seconds() if start and end else None,
+            "trials_compute_s": float(sum(dur)) if dur else None}
 
 
 def trials_table(problem, trials):

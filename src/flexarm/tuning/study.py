@@ -49,6 +49,8 @@ __all__ = ["LOWER_IS_BETTER", "NOMINAL_PREFIX", "PENALTY", "TuneProblem", "basel
 
 PENALTY = 1e6
 DB_NAME = "tune.db"
+LOCK_NAME = "tune.lock"
+MAX_WORKERS = 64
 MAX_TRIALS = 1_000_000
 #: an objective name ``nominal_<metric>`` is the nominal run's metric, in every run
 NOMINAL_PREFIX = "nominal_"
@@ -224,13 +226,31 @@ def _quiet_optuna():
     return optuna
 
 
-def open_study(problem: TuneProblem, directory: Path):
-    """The study of ``problem`` in ``directory/tune.db`` (created or resumed)."""
-    optuna = _quiet_optuna()
+def _lock(directory: Path):
+    """The study's lock (``tune.lock``): opening, recovering and claiming a trial slot are
+    done under it, so several worker processes neither enqueue the baseline twice nor run
+    more trials than asked."""
+    from filelock import FileLock
+
+    return FileLock(str(Path(directory) / LOCK_NAME), timeout=600)
+
+
+def open_study(problem: TuneProblem, directory: Path, *, worker: int = 0):
+    """The study of ``problem`` in ``directory/tune.db`` (created or resumed).
+
+    ``worker`` > 0 seeds the sampler with ``seed + worker`` (workers sharing one study must
+    not propose the same points)."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    with _lock(directory):
+        return _open(problem, directory, worker)
+
+
+def _open(problem: TuneProblem, directory: Path, worker: int):
+    optuna = _quiet_optuna()
     url = f"sqlite:///{(directory / DB_NAME).resolve()}"
-    storage = optuna.storages.RDBStorage(url)
+    # several processes on one SQLite file: wait for a writer instead of failing at once
+    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
     name = f"tune-{problem.key()}"
     others = [s.study_name for s in optuna.study.get_all_study_summaries(storage)
               if s.study_name != name]
@@ -239,7 +259,7 @@ def open_study(problem: TuneProblem, directory: Path):
                              "a different scenario, space, objective or uncertainty set); "
                              "give another directory")
     x0 = {p.key: problem.baseline[p.key] for p in problem.params if p.kind != "categorical"}
-    sampler = _sampler(optuna, x0, problem.seed)
+    sampler = _sampler(optuna, x0, problem.seed + worker)
     study = optuna.create_study(study_name=name, storage=storage, sampler=sampler,
                                 direction="minimize", load_if_exists=True)
     _recover(study, problem)
@@ -295,26 +315,92 @@ def completed(study) -> list:
 
 def run_tune(problem: TuneProblem, directory, trials: int, *,
              on_trial: Callable[[Any, int, int], None] | None = None,
-             threads: int | None = None):
-    """Run (or resume) the study until it holds ``trials`` completed trials; returns it."""
+             threads: int | None = None, workers: int = 1):
+    """Run (or resume) the study until it holds ``trials`` completed trials; returns it.
+
+    ``workers`` > 1 runs that many processes on the one storage (``spawn``ed; each with
+    ``threads`` numba threads, default the cores shared out) and waits for them, calling
+    ``on_trial`` as trials complete. Each process claims a trial under the study's lock only
+    while fewer than ``trials`` are complete or running, so the study ends with exactly
+    ``trials`` completed ones (unless one fails).
+    """
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) \
             or not 1 <= trials <= MAX_TRIALS:
         raise ParameterError(f"--trials {trials!r}: valid range 1 ≤ trials ≤ {MAX_TRIALS}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) \
+            or not 1 <= workers <= MAX_WORKERS:
+        raise ParameterError(f"--workers {workers!r}: valid range 1 ≤ workers ≤ {MAX_WORKERS}")
     study = open_study(problem, directory)
+    if workers == 1:
+        _work(problem, Path(directory), trials, threads, 0, on_trial, study)
+        return study
+    import multiprocessing as mp
+    import time
+
+    if threads is None:
+        threads = max(1, (os.cpu_count() or 1) // workers)
+    ctx = mp.get_context("spawn")  # no fork of numba's threads
+    procs = [ctx.Process(target=_worker_main, name=f"flexarm-tune-{i}",
+                         args=(problem, str(directory), trials, threads, i))
+             for i in range(workers)]
+    for p in procs:
+        p.start()
+    try:
+        done = -1
+        while any(p.is_alive() for p in procs):
+            n = len(completed(study))
+            if on_trial is not None and n != done:
+                on_trial(study, n, trials)
+                done = n
+            time.sleep(0.25)
+    finally:
+        for p in procs:
+            p.join()
+    bad = [p.exitcode for p in procs if p.exitcode != 0]
+    if bad:
+        raise RuntimeError(f"{len(bad)} of {workers} tuning workers failed (exit codes {bad})")
+    if on_trial is not None:
+        on_trial(study, len(completed(study)), trials)
+    return study
+
+
+def _worker_main(problem, directory: str, trials: int, threads, worker: int) -> None:
+    """A worker process: its own sampler seed, the shared storage."""
+    _work(problem, Path(directory), trials, threads, worker, None,
+          open_study(problem, directory, worker=worker))
+
+
+def _claim(study, directory: Path, trials: int):
+    """A new trial (``study.ask()``) if fewer than ``trials`` are complete or running, else None."""
+    from optuna.trial import TrialState
+
+    with _lock(directory):
+        n = len(study.get_trials(deepcopy=False,
+                                 states=(TrialState.COMPLETE, TrialState.RUNNING)))
+        return study.ask() if n < trials else None
+
+
+def _work(problem, directory: Path, trials: int, threads, worker: int, on_trial, study) -> None:
+    from optuna.trial import TrialState
+
     host, pid = socket.gethostname(), os.getpid()
-
-    def objective(trial):
-        trial.set_user_attr("pid", pid)
-        trial.set_user_attr("host", host)
-        values = {p.key: p.suggest(trial) for p in problem.params}
-        out = evaluate(problem, values, threads=threads)
-        for k in ("feasible", "nominal_value", "robust_value", "violations", "baseline_limits"):
-            trial.set_user_attr(k, out.get(k))
-        trial.set_user_attr("metrics", out["metrics"])
-        return out["value"]
-
-    while len(completed(study)) < trials:
-        study.optimize(objective, n_trials=1, catch=())
+    while True:
+        trial = _claim(study, directory, trials)
+        if trial is None:
+            return
+        try:
+            trial.set_user_attr("pid", pid)
+            trial.set_user_attr("host", host)
+            trial.set_user_attr("worker", worker)
+            values = {p.key: p.suggest(trial) for p in problem.params}
+            out = evaluate(problem, values, threads=threads)
+            for k in ("feasible", "nominal_value", "robust_value", "violations",
+                      "baseline_limits"):
+                trial.set_user_attr(k, out.get(k))
+            trial.set_user_attr("metrics", out["metrics"])
+        except BaseException:
+            study.tell(trial, state=TrialState.FAIL)
+            raise
+        study.tell(trial, out["value"])
         if on_trial is not None:
             on_trial(study, len(completed(study)), trials)
-    return study
