@@ -95,3 +95,43 @@ def test_no_progress_bar_when_stdout_is_not_a_terminal(cli, tmp_path):
     # the bar's columns ("3/3 runs", "… runs/s", "left") are absent
     assert "3/3" not in r.output and "runs/s" not in r.output and " left" not in r.output
     assert "worst by rmse" in r.output  # the summary is printed
+
+
+def test_study_set_and_scenario_run_that_design(cli, tmp_path):
+    """--set (as `flexarm run --set`) and --scenario FILE change the design every run starts
+    from: the nominal row is the single run of that design."""
+    from flexarm.io.scenario import (apply_overrides, load_scenario, run_scenario,
+                                     scenario_metrics, scenario_to_toml)
+
+    sets = ["controller.k_s=0.5", "controller.eta2=2.0"]
+    r = cli("study", "payload", "--duration", "5", *(x for s in sets for x in ("--set", s)),
+            "-o", tmp_path / "set", "--json")
+    assert r.exit_code == 0, r.output
+    assert any("controller.k_s=0.5" in n for n in json.loads(r.output)["notes"])
+    design = apply_overrides(load_scenario("paper-08"), [*sets, "sim.duration=5.0"])
+    single = scenario_metrics(design, run_scenario(design))
+    table = pd.read_parquet(tmp_path / "set" / "runs.parquet").set_index("label")
+    assert table.loc["nominal", "e_p_deg"] == pytest.approx(single.e_p_deg, rel=1e-12)
+    plain = cli("study", "payload", "--duration", "5", "-o", tmp_path / "plain", "-q")
+    assert plain.exit_code == 0, plain.output
+    other = pd.read_parquet(tmp_path / "plain" / "runs.parquet").set_index("label")
+    assert other.loc["nominal", "e_p_deg"] != table.loc["nominal", "e_p_deg"]
+    best = tmp_path / "best.toml"
+    best.write_text(scenario_to_toml(apply_overrides(load_scenario("paper-08"), sets)))
+    f = cli("study", "payload", "--duration", "5", "--scenario", best, "-o", tmp_path / "f",
+            "-q")
+    assert f.exit_code == 0, f.output
+    again = pd.read_parquet(tmp_path / "f" / "runs.parquet").set_index("label")
+    assert again["e_p_deg"].to_dict() == table["e_p_deg"].to_dict()
+
+
+@pytest.mark.parametrize("bad", ["controller.nope=1", "controller.k_s=-1", "k_s"])
+def test_study_set_errors_as_run_does(tmp_path, bad):
+    from flexarm.cli import app as flexarm_app
+
+    runner = CliRunner()
+    study = runner.invoke(flexarm_app, ["study", "payload", "--set", bad, "-o", tmp_path / "x"])
+    run = runner.invoke(flexarm_app, ["run", "paper-08", "--set", bad])
+    assert study.exit_code == run.exit_code == 2
+    assert study.stderr.strip() == run.stderr.strip()
+    assert len(study.stderr.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
