@@ -88,7 +88,8 @@ def test_report_picks_up_the_studies_when_they_land(monkeypatch, tmp_path):
     assert all(c[1] == 6.0 for c in calls) and all(c[2] is False for c in calls[:-1])
     keys = [s.key for s in report.sections]
     assert keys == ["table3", "nominal", "environment", "payload", "motor", "payload-motor",
-                    "observer-nominal", "observer", "beyond-design", "controllers", "stability"]
+                    "observer-nominal", "observer", "beyond-design", "controllers", "stability",
+                    "tuning"]
     motor = report.sections[keys.index("motor")]
     assert motor.unavailable == "section failed: RuntimeError: boom"
     payload = report.sections[keys.index("payload")]

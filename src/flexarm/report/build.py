@@ -279,8 +279,9 @@ def build_report(*, quick: bool = False, workers: int | None = None,
 
     from .comparison import comparison_section
     from .stability import stability_section
+    from .tuning import tuning_section
 
-    total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1 + 1
+    total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1 + 1 + 1
     done = [0]
 
     def tick(label: str):
@@ -293,9 +294,10 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     evaluation = _evaluation_section(quick, tick)
     comparison = comparison_section(quick, tick)
     stability = stability_section(quick, tick)
+    tuning = tuning_section(quick, tick)
     by_key = {s.key: s for s in studies}
     sections = [nominal[0], nominal[1], *(by_key[n] for n, _ in STUDY_SECTIONS[:4]), nominal[2],
-                by_key["observer"], evaluation, comparison, stability]
+                by_key["observer"], evaluation, comparison, stability, tuning]
     if on_step is not None:
         on_step("writing", total, total)
 
