@@ -248,3 +248,12 @@ def test_two_workers_share_one_study(base, tmp_path):
     assert sorted(t.number for t in more) == list(range(11))
     assert {t.number: t.value for t in more if t.number < 8} == {t.number: t.value
                                                                   for t in done}
+
+
+def test_cli_text_names_what_the_best_still_violates(tmp_path):
+    r = CliRunner().invoke(app, ["tune", "paper-08", "--set", SHORT, "-p",
+                                 "controller.k_s=0.01:10:log", "--max-force-error", "0",
+                                 "-n", "2", "-o", str(tmp_path), "-q"])
+    assert r.exit_code == 0, r.output
+    text = " ".join(r.stdout.split())
+    assert "(infeasible)" in text and "still violated: final force error" in text

@@ -119,6 +119,9 @@ def tune_(
                       f"{'' if payload['baseline_feasible'] else ' (infeasible)'}", markup=False)
             con.print(f"best (trial {payload['best_trial']}): {payload['best_value']!r}"
                       f"{'' if payload['best_feasible'] else ' (infeasible)'}", markup=False)
+            if not payload["best_feasible"] and payload["best_violations"]:
+                con.print("  still violated: " + "; ".join(payload["best_violations"]),
+                          markup=False)
             for k, v in payload["best_params"].items():
                 con.print(f"  {k} = {v!r}   (was {payload['baseline_params'][k]!r})",
                           markup=False)
