@@ -18,7 +18,8 @@ def tune_(
         help="A searched scenario key, e.g. controller.k_s=0.01:10:log. Repeatable."),
     objective: str | None = typer.Option(
         None, "--objective", metavar="EXPR", help="Metrics, numbers, + - * / **, max/min/abs, "
-        "e.g. 'e_p_deg+0.1*rmsv_V' (default e_p_deg + e_f_N/20)."),
+        "e.g. 'e_p_deg+0.1*rmsv_V' (default e_p_deg + e_f_N/20); nominal_<metric> is the "
+        "nominal run's."),
     dist: list[str] | None = typer.Option(
         None, "--dist", metavar="KEY=DIST", help="Robust over Monte Carlo samples of the true "
         "plant, as flexarm mc: plant.link.tip_mass=rel(50%). Repeatable."),
@@ -26,7 +27,8 @@ def tune_(
                                        help="Samples of --dist (seeded by --seed)."),
     corners: str | None = typer.Option(
         None, "--corners", metavar="SET", help="Robust over the corners of the paper's studies: "
-        "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor."),
+        "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor; a study's runs "
+        "may be scaled: payload:0.7,motor:0.8 (objective ÷ scale)."),
     robust: str = typer.Option("worst", "--robust", help="Aggregate: worst, cvar90, mean."),
     max_saturation: float | None = typer.Option(
         None, "--max-saturation", metavar="S", min=0.0,
@@ -34,11 +36,17 @@ def tune_(
     max_force_error: float | None = typer.Option(
         None, "--max-force-error", metavar="P", min=0.0,
         help="Infeasible when a run's final force is more than P % off F_d."),
+    no_worse: list[str] | None = typer.Option(
+        None, "--no-worse", metavar="METRIC[,METRIC…]", help="Infeasible when the nominal "
+        "run's metric is larger than with the scenario's own gains (run in the same batch), "
+        "e.g. e_p_deg,e_f_N,rmse,rmsv_V. Repeatable."),
     recipe: str | None = typer.Option(None, "--recipe", help="A shipped problem: paper-claims "
                                       "(its options are defaults; yours override them)."),
     trials: int = typer.Option(20, "--trials", "-n", min=1, help="Completed trials wanted "
                                "(a rerun resumes and only runs the missing ones)."),
     seed: int = typer.Option(0, "--seed", min=0, help="Seed of the sampler and --dist."),
+    workers: int = typer.Option(1, "--workers", "-w", min=1, max=64, help="Processes sharing "
+                                "the study (one SQLite storage; each its own sampler seed)."),
     output: Path = typer.Option(..., "--output", "-o", metavar="DIR",
                                 help="The study (tune.db) and its outputs."),
     set_: list[str] | None = _SET,
@@ -53,13 +61,13 @@ def tune_(
         except ImportError:
             raise _Exit(EXIT_BAD_INPUT, "flexarm tune needs Optuna and cmaes: pip install "
                         "'flexarm[tune]'") from None
-        from ..sim.batch import METRIC_NAMES
         from ..tuning.expr import parse_objective
         from ..tuning.outputs import summary, write_outputs
         from ..tuning.recipes import recipe as get_recipe
         from ..tuning.robust import AGGREGATES, uncertainty_set
         from ..tuning.space import check_space, parse_param
-        from ..tuning.study import TuneProblem, completed, run_tune
+        from ..tuning.study import (TuneProblem, check_no_worse, completed, objective_metrics,
+                                    run_tune)
 
         quiet = _quiet(quiet)
         r = get_recipe(recipe) if recipe else {}
@@ -70,19 +78,21 @@ def tune_(
         params = [parse_param(p) for p in (param or r.get("params", []))]
         baseline = check_space(s, params)
         obj = parse_objective(objective or r.get("objective", "e_p_deg + e_f_N/20"),
-                              METRIC_NAMES)
+                              objective_metrics())
         variants = uncertainty_set(s, dists=list(dist or ()), samples=robust_samples, seed=seed,
                                    corners=corners or r.get("corners"))
         problem = TuneProblem(
             base=s, params=tuple(params), objective=obj, variants=tuple(variants),
             robust=robust, seed=seed, baseline=baseline,
+            no_worse=check_no_worse([n for x in (no_worse or r.get("no_worse", []))
+                                     for n in x.split(",") if n.strip()]),
             max_saturation=max_saturation if max_saturation is not None
             else r.get("max_saturation"),
             max_force_error=max_force_error if max_force_error is not None
             else r.get("max_force_error"))
         err = _console(stderr=True)
         if quiet:
-            study = run_tune(problem, output, trials)
+            study = run_tune(problem, output, trials, workers=workers)
         else:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -93,7 +103,7 @@ def tune_(
                 def on_trial(st, done: int, total: int):
                     bar.update(task, completed=done, description=_best_text(st))
 
-                study = run_tune(problem, output, trials, on_trial=on_trial)
+                study = run_tune(problem, output, trials, on_trial=on_trial, workers=workers)
         done = completed(study)
         written = write_outputs(problem, done, output)
         payload = summary(problem, done)
@@ -109,6 +119,9 @@ def tune_(
                       f"{'' if payload['baseline_feasible'] else ' (infeasible)'}", markup=False)
             con.print(f"best (trial {payload['best_trial']}): {payload['best_value']!r}"
                       f"{'' if payload['best_feasible'] else ' (infeasible)'}", markup=False)
+            if not payload["best_feasible"] and payload["best_violations"]:
+                con.print("  still violated: " + "; ".join(payload["best_violations"]),
+                          markup=False)
             for k, v in payload["best_params"].items():
                 con.print(f"  {k} = {v!r}   (was {payload['baseline_params'][k]!r})",
                           markup=False)

@@ -4,9 +4,21 @@ A trial sets the searched keys on the design (:func:`flexarm.io.scenario.apply_o
 runs the nominal plant and the uncertainty set (:mod:`.robust`) in one call of the batch
 kernel (:func:`flexarm.studies.runner.run_chunk` → :func:`flexarm.sim.batch.simulate_batch`),
 evaluates the objective per run and aggregates it. Constraints (every run completed, time
-at saturation ≤ S s, |final force error| ≤ P %) make a trial *infeasible*: its value is
-``PENALTY`` plus the size of the violation (so CMA-ES still sees a slope), and the reasons
-are recorded in the trial's user attributes.
+at saturation ≤ S s, |final force error| ≤ P %, nominal metrics no worse than with the
+scenario's own gains) make a trial *infeasible*: its value is ``PENALTY`` plus the size of
+the violation (so CMA-ES still sees a slope), and the reasons are recorded in the trial's
+user attributes.
+
+"No worse than the baseline" (``no_worse``, ``--no-worse e_p_deg,e_f_N``): the batch of a
+trial also runs the scenario's own gains on the nominal plant (:func:`baseline_variant`,
+the last run of the batch), and each named metric of the trial's nominal run must not
+exceed that run's. Both come out of the same kernel call, so for the scenario's own gains
+(trial 0) the two runs are equal bit for bit and the constraint holds with equality.
+
+The objective may read the nominal run's metrics in every run (``nominal_<metric>``, e.g.
+``free_tracking_error_max_deg + nominal_free_tracking_error_max_deg``), and each perturbed
+run's value is divided by its variant's ``objective_scale`` (:data:`SCALE`, from
+``--corners payload:0.7,…``) before the aggregate.
 
 Trials live in Optuna's RDB storage, ``DIR/tune.db`` (SQLite). The study's name is a hash
 of everything that determines the trials, so the same command resumes the same study: the
@@ -29,14 +41,59 @@ import numpy as np
 
 from ..errors import ParameterError
 from .expr import Objective
-from .robust import aggregate
+from .robust import SCALE, aggregate
 from .space import Param
 
-__all__ = ["PENALTY", "TuneProblem", "evaluate", "open_study", "run_tune"]
+__all__ = ["LOWER_IS_BETTER", "NOMINAL_PREFIX", "PENALTY", "TuneProblem", "baseline_variant",
+           "check_no_worse", "evaluate", "objective_metrics", "open_study", "run_tune"]
 
 PENALTY = 1e6
 DB_NAME = "tune.db"
+LOCK_NAME = "tune.lock"
+MAX_WORKERS = 64
 MAX_TRIALS = 1_000_000
+#: an objective name ``nominal_<metric>`` is the nominal run's metric, in every run
+NOMINAL_PREFIX = "nominal_"
+#: the metrics ``no_worse`` accepts: the ones where smaller is better
+LOWER_IS_BETTER = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",
+                   "n_separations", "free_tracking_error_max_deg", "force_error_last_max_N")
+BASELINE_LABEL = "scenario's own gains, nominal plant"
+
+
+def objective_metrics() -> tuple[str, ...]:
+    """The names an objective may use: the kernel's metrics and ``nominal_<metric>``."""
+    from ..sim.batch import METRIC_NAMES
+
+    return (*METRIC_NAMES, *(NOMINAL_PREFIX + m for m in METRIC_NAMES))
+
+
+def check_no_worse(names) -> tuple[str, ...]:
+    """The ``--no-worse`` metrics, checked (one ParameterError naming the bad one)."""
+    if isinstance(names, str):
+        names = [n.strip() for n in names.split(",")]
+    out = []
+    for n in (str(x).strip() for x in names):
+        if n not in LOWER_IS_BETTER:
+            raise ParameterError(f"--no-worse {n!r}: valid metrics (smaller is better) are "
+                                 f"{', '.join(LOWER_IS_BETTER)}")
+        if n not in out:
+            out.append(n)
+    return tuple(out)
+
+
+def _design_key(key: str) -> str:
+    # a plant key sets the design (plant and controller's model) as trial 0 does
+    return "design." + key.removeprefix("plant.") if key.startswith("plant.") else key
+
+
+def baseline_variant(baseline: dict):
+    """The run of the scenario's own gains on the nominal plant, as a variant of any trial's
+    scenario (its searched keys set back; ``plant.`` keys as ``design.``, both models)."""
+    from ..studies.runner import Variant
+    from ..studies.sweep import format_value
+
+    return Variant(overrides=tuple(f"{_design_key(k)}={format_value(v)}"
+                                   for k, v in baseline.items()), label=BASELINE_LABEL)
 
 
 @dataclass(frozen=True)
@@ -52,6 +109,7 @@ class TuneProblem:
     max_force_error: float | None = None
     seed: int = 0
     baseline: dict = field(default_factory=dict)
+    no_worse: tuple[str, ...] = ()    # nominal metrics ≤ the scenario's own gains'
 
     def key(self) -> str:
         from ..io.scenario import scenario_to_toml
@@ -61,6 +119,11 @@ class TuneProblem:
                 "robust": self.robust, "max_saturation": self.max_saturation,
                 "max_force_error": self.max_force_error, "seed": self.seed,
                 "variants": [list(v.overrides) for v in self.variants]}
+        scales = [v.params.get(SCALE) for v in self.variants]
+        if any(x is not None for x in scales):  # absent: the key of a study before them
+            head["scales"] = scales
+        if self.no_worse:
+            head["no_worse"] = list(self.no_worse)
         h.update(json.dumps(head, sort_keys=True, default=str).encode())
         h.update(scenario_to_toml(self.base).encode())
         return h.hexdigest()[:16]
@@ -87,13 +150,22 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
     except ParameterError as exc:
         return {"value": PENALTY * 10, "feasible": False, "nominal_value": float("nan"),
                 "robust_value": float("nan"), "violations": [" ".join(str(exc).split())],
-                "metrics": {}}
-    df, _ = run_chunk(s, list(problem.variants), 0, threads=threads)
+                "metrics": {}, "baseline_limits": {}}
+    runs = list(problem.variants)
+    if problem.no_worse:
+        runs.append(baseline_variant(problem.baseline))
+    df, _ = run_chunk(s, runs, 0, threads=threads)
+    n = len(problem.variants)
+    base_row = df.iloc[n:]
+    df = df.iloc[:n]
     valid = (df["status"] != "invalid").to_numpy()
     metrics = {k: df[k].to_numpy(dtype=float) for k in METRIC_NAMES}
-    per_run = np.asarray(problem.objective.evaluate(metrics), dtype=float) * np.ones(len(df))
+    names = {**metrics, **{NOMINAL_PREFIX + k: np.full(n, v[0]) for k, v in metrics.items()}}
+    per_run = np.asarray(problem.objective.evaluate(names), dtype=float) * np.ones(n)
+    scale = np.array([float(v.params.get(SCALE, 1.0)) for v in problem.variants])
     nominal = float(per_run[0])
-    robust = (aggregate(per_run[1:][valid[1:]], problem.robust) if problem.robust_runs
+    scaled = per_run / scale
+    robust = (aggregate(scaled[1:][valid[1:]], problem.robust) if problem.robust_runs
               else nominal)
     violations, excess = [], 0.0
     status = df["status"].to_numpy()
@@ -123,6 +195,17 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
             violations.append(f"final force error up to {float(np.nanmax(errs)):.3g} % > "
                               f"{problem.max_force_error:g} % in {int(np.sum(over > 0))} run(s)")
             excess += float(np.sum(over)) / max(problem.max_force_error, 1e-3)
+    limits = {}
+    if problem.no_worse:
+        b_ok = str(base_row["status"].iloc[0]) == "completed"
+        for k in problem.no_worse:
+            lim, got = float(base_row[k].iloc[0]), float(metrics[k][0])
+            limits[k] = lim
+            if not b_ok or not np.isfinite(lim):
+                continue  # the baseline itself gives no limit: nothing to be worse than
+            if not np.isfinite(got) or got > lim:
+                violations.append(f"nominal {k} = {got:.4g} > {lim:.4g} (scenario's own gains)")
+                excess += ((got - lim) / max(abs(lim), 1e-9) if np.isfinite(got) else 1.0)
     value = robust if problem.robust_runs else nominal
     if not np.isfinite(value) and not violations:
         violations.append("the objective is not finite")
@@ -132,7 +215,8 @@ def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) 
         value = PENALTY * (1.0 + min(float(excess), 1e4))
     return {"value": float(value), "feasible": feasible, "nominal_value": nominal,
             "robust_value": float(robust), "violations": violations,
-            "metrics": {k: float(metrics[k][0]) for k in METRIC_NAMES}}
+            "metrics": {k: float(metrics[k][0]) for k in METRIC_NAMES},
+            "baseline_limits": limits}
 
 
 def _quiet_optuna():
@@ -142,13 +226,31 @@ def _quiet_optuna():
     return optuna
 
 
-def open_study(problem: TuneProblem, directory: Path):
-    """The study of ``problem`` in ``directory/tune.db`` (created or resumed)."""
-    optuna = _quiet_optuna()
+def _lock(directory: Path):
+    """The study's lock (``tune.lock``): opening, recovering and claiming a trial slot are
+    done under it, so several worker processes neither enqueue the baseline twice nor run
+    more trials than asked."""
+    from filelock import FileLock
+
+    return FileLock(str(Path(directory) / LOCK_NAME), timeout=600)
+
+
+def open_study(problem: TuneProblem, directory: Path, *, worker: int = 0):
+    """The study of ``problem`` in ``directory/tune.db`` (created or resumed).
+
+    ``worker`` > 0 seeds the sampler with ``seed + worker`` (workers sharing one study must
+    not propose the same points)."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    with _lock(directory):
+        return _open(problem, directory, worker)
+
+
+def _open(problem: TuneProblem, directory: Path, worker: int):
+    optuna = _quiet_optuna()
     url = f"sqlite:///{(directory / DB_NAME).resolve()}"
-    storage = optuna.storages.RDBStorage(url)
+    # several processes on one SQLite file: wait for a writer instead of failing at once
+    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
     name = f"tune-{problem.key()}"
     others = [s.study_name for s in optuna.study.get_all_study_summaries(storage)
               if s.study_name != name]
@@ -157,7 +259,7 @@ def open_study(problem: TuneProblem, directory: Path):
                              "a different scenario, space, objective or uncertainty set); "
                              "give another directory")
     x0 = {p.key: problem.baseline[p.key] for p in problem.params if p.kind != "categorical"}
-    sampler = _sampler(optuna, x0, problem.seed)
+    sampler = _sampler(optuna, x0, problem.seed + worker)
     study = optuna.create_study(study_name=name, storage=storage, sampler=sampler,
                                 direction="minimize", load_if_exists=True)
     _recover(study, problem)
@@ -213,26 +315,92 @@ def completed(study) -> list:
 
 def run_tune(problem: TuneProblem, directory, trials: int, *,
              on_trial: Callable[[Any, int, int], None] | None = None,
-             threads: int | None = None):
-    """Run (or resume) the study until it holds ``trials`` completed trials; returns it."""
+             threads: int | None = None, workers: int = 1):
+    """Run (or resume) the study until it holds ``trials`` completed trials; returns it.
+
+    ``workers`` > 1 runs that many processes on the one storage (``spawn``ed; each with
+    ``threads`` numba threads, default the cores shared out) and waits for them, calling
+    ``on_trial`` as trials complete. Each process claims a trial under the study's lock only
+    while fewer than ``trials`` are complete or running, so the study ends with exactly
+    ``trials`` completed ones (unless one fails).
+    """
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) \
             or not 1 <= trials <= MAX_TRIALS:
         raise ParameterError(f"--trials {trials!r}: valid range 1 ≤ trials ≤ {MAX_TRIALS}")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) \
+            or not 1 <= workers <= MAX_WORKERS:
+        raise ParameterError(f"--workers {workers!r}: valid range 1 ≤ workers ≤ {MAX_WORKERS}")
     study = open_study(problem, directory)
+    if workers == 1:
+        _work(problem, Path(directory), trials, threads, 0, on_trial, study)
+        return study
+    import multiprocessing as mp
+    import time
+
+    if threads is None:
+        threads = max(1, (os.cpu_count() or 1) // workers)
+    ctx = mp.get_context("spawn")  # no fork of numba's threads
+    procs = [ctx.Process(target=_worker_main, name=f"flexarm-tune-{i}",
+                         args=(problem, str(directory), trials, threads, i))
+             for i in range(workers)]
+    for p in procs:
+        p.start()
+    try:
+        done = -1
+        while any(p.is_alive() for p in procs):
+            n = len(completed(study))
+            if on_trial is not None and n != done:
+                on_trial(study, n, trials)
+                done = n
+            time.sleep(0.25)
+    finally:
+        for p in procs:
+            p.join()
+    bad = [p.exitcode for p in procs if p.exitcode != 0]
+    if bad:
+        raise RuntimeError(f"{len(bad)} of {workers} tuning workers failed (exit codes {bad})")
+    if on_trial is not None:
+        on_trial(study, len(completed(study)), trials)
+    return study
+
+
+def _worker_main(problem, directory: str, trials: int, threads, worker: int) -> None:
+    """A worker process: its own sampler seed, the shared storage."""
+    _work(problem, Path(directory), trials, threads, worker, None,
+          open_study(problem, directory, worker=worker))
+
+
+def _claim(study, directory: Path, trials: int):
+    """A new trial (``study.ask()``) if fewer than ``trials`` are complete or running, else None."""
+    from optuna.trial import TrialState
+
+    with _lock(directory):
+        n = len(study.get_trials(deepcopy=False,
+                                 states=(TrialState.COMPLETE, TrialState.RUNNING)))
+        return study.ask() if n < trials else None
+
+
+def _work(problem, directory: Path, trials: int, threads, worker: int, on_trial, study) -> None:
+    from optuna.trial import TrialState
+
     host, pid = socket.gethostname(), os.getpid()
-
-    def objective(trial):
-        trial.set_user_attr("pid", pid)
-        trial.set_user_attr("host", host)
-        values = {p.key: p.suggest(trial) for p in problem.params}
-        out = evaluate(problem, values, threads=threads)
-        for k in ("feasible", "nominal_value", "robust_value", "violations"):
-            trial.set_user_attr(k, out[k])
-        trial.set_user_attr("metrics", out["metrics"])
-        return out["value"]
-
-    while len(completed(study)) < trials:
-        study.optimize(objective, n_trials=1, catch=())
+    while True:
+        trial = _claim(study, directory, trials)
+        if trial is None:
+            return
+        try:
+            trial.set_user_attr("pid", pid)
+            trial.set_user_attr("host", host)
+            trial.set_user_attr("worker", worker)
+            values = {p.key: p.suggest(trial) for p in problem.params}
+            out = evaluate(problem, values, threads=threads)
+            for k in ("feasible", "nominal_value", "robust_value", "violations",
+                      "baseline_limits"):
+                trial.set_user_attr(k, out.get(k))
+            trial.set_user_attr("metrics", out["metrics"])
+        except BaseException:
+            study.tell(trial, state=TrialState.FAIL)
+            raise
+        study.tell(trial, out["value"])
         if on_trial is not None:
             on_trial(study, len(completed(study)), trials)
-    return study
