@@ -175,3 +175,46 @@ def test_force_error_over_the_last_second_is_the_largest_deviation_there():
     last = t >= t[-1] - 1.0 - 1e-9
     expected = np.max(np.abs(np.asarray(r["contact_force"])[last] - r.controller.desired_force))
     assert m.force_error_last_max_N == pytest.approx(expected, rel=1e-15)
+
+
+def _hand_contact_windows(t, track, force, t_contact, t_p=4.5, f_d=20.0):
+    """e_p, e_f of t_c = "contact" by hand: position window [0, t_contact] (all samples
+    without a contact), force window [max(t_p, t_contact), t_f] ([t_p, t_f] without one)."""
+    tol = 1e-6 * T
+    end = t_contact if math.isfinite(t_contact) else np.inf
+    start = max(t_p, t_contact) if math.isfinite(t_contact) else t_p
+    pos = sum(track[k] ** 2 for k in range(t.size) if t[k] <= end + tol)
+    frc = sum((f_d - force[k]) ** 2 for k in range(t.size) if t[k] >= start - tol)
+    return math.sqrt(pos * T / T_F), math.sqrt(frc * T / T_F)
+
+
+@pytest.mark.parametrize("t_contact", [2.05, 3.0, 6.25, math.nan])
+def test_contact_windows_follow_the_first_contact(t_contact):
+    t = np.arange(101) * T
+    track = 0.5 + 0.1 * np.sin(t)  # deg, non-constant so every sample counts differently
+    force = 20.0 - 3.0 * np.cos(t)
+    events = [] if math.isnan(t_contact) else [
+        (t_contact, "contact"), (t_contact + 0.3, "separation"), (t_contact + 0.5, "contact")]
+    r = synthetic(track_deg=track, force=force, events=events)
+    m = paper_metrics(r, t_c="contact")
+    e_p, e_f = _hand_contact_windows(t, track, force, t_contact)
+    assert m.e_p_deg == pytest.approx(e_p, rel=1e-12)
+    assert m.e_f_N == pytest.approx(e_f, rel=1e-12)
+    fixed = paper_metrics(r, t_c=3.0)
+    if t_contact != 3.0:
+        assert m.e_p_deg != fixed.e_p_deg  # the window did move
+    else:
+        assert m.e_p_deg == fixed.e_p_deg
+    # everything else is the fixed windows' numbers
+    for key in ("rmsv_V", "u_max_V", "t_contact_s", "n_separations", "force_final_N",
+                "free_tracking_error_max_deg", "force_error_last_max_N"):
+        a, b = getattr(m, key), getattr(fixed, key)
+        assert a == b or (math.isnan(a) and math.isnan(b)), key
+
+
+def test_contact_windows_validation():
+    r = synthetic()
+    with pytest.raises(ParameterError, match="t_c"):
+        paper_metrics(r, t_c="contacts")
+    with pytest.raises(ParameterError, match="t_p"):
+        paper_metrics(r, t_c="contact", t_p=11.0)

@@ -12,6 +12,9 @@ Decisions where the paper is silent (all named here, tested in tests/analysis):
 * Both windows are **inclusive** at both ends, as the sums of eq. (54) are written
   (``t=0`` to ``t_c``): with T = 1 ms, t_c = 3 s the position sum has 3001 terms.
   Sample times are compared with a tolerance of 10⁻⁶·T, so t_k = 3000·T counts as t_c.
+* ``t_c = "contact"`` (``metrics.t_c`` in a scenario): the position window ends at the
+  first contact event instead (the whole run when there is none), and the force window
+  starts at t_p or at that contact, whichever is later (at t_p when there is none).
 * Every sum is normalised by t_f (not by the window length), as printed.
 * θd is the controller's logged internal ``theta_d`` when present, otherwise the
   controller's ``trajectory`` evaluated at t_k. θt is the **true** tip angle of the
@@ -118,7 +121,7 @@ def _desired_angle(result) -> np.ndarray:
     return evaluate(spec, result.t)[0]
 
 
-def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | None = None,
+def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: float | None = None,
                   desired_force: float | None = None) -> PaperMetrics:
     """Eqs. (54)–(55) and companion numbers of one :class:`~flexarm.sim.result.SimulationResult`.
 
@@ -126,8 +129,9 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
     ----------
     result : SimulationResult
         A closed-loop run (any status).
-    t_c : float
-        End of the position window of e_p (the paper's collision time) [s].
+    t_c : float or "contact"
+        End of the position window of e_p (the paper's collision time) [s]; ``"contact"``:
+        the first contact event (see the module docstring).
     t_p : float
         Start of the force window of e_f, t_p ∈ (t_c, t_f) [s].
     t_f : float, optional
@@ -144,12 +148,16 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
         float(t[1] - t[0]) if t.size > 1 else float("nan"))
     if t_f is None:
         t_f = float(settings.duration) if settings is not None else float(t[-1])
-    for name, value in (("t_c", t_c), ("t_p", t_p), ("t_f", t_f)):
+    from ..sim import _online_metrics as om
+
+    follow = t_c == om.T_C_CONTACT
+    for name, value in ((("t_p", t_p), ("t_f", t_f)) if follow
+                        else (("t_c", t_c), ("t_p", t_p), ("t_f", t_f))):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ParameterError(f"paper_metrics: {name} = {value!r} must be a finite number ≥ 0")
     if not t_f > 0:
         raise ParameterError(f"paper_metrics: t_f = {t_f!r} must be > 0")
-    if not t_c <= t_p <= t_f:
+    if not (t_p <= t_f if follow else t_c <= t_p <= t_f):
         raise ParameterError(f"paper_metrics: need t_c ≤ t_p ≤ t_f, got t_c = {t_c!r}, "
                              f"t_p = {t_p!r}, t_f = {t_f!r}")
     if desired_force is None:
@@ -159,7 +167,6 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
                                  f"({type(result.controller).__name__}) has none")
     F_d = float(desired_force)
 
-    from ..sim import _online_metrics as om
     from ..sim.engine import event_arrays
 
     if not math.isfinite(T):
@@ -169,7 +176,7 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
     plant = getattr(result, "plant", None)
     u = np.asarray(result["applied_voltage"], dtype=float)
     mc = np.zeros(om.NMC)
-    mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = t_c, t_p, t_f, F_d
+    mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = om.t_c_slot(t_c), t_p, t_f, F_d
     mc[om.M_TLAST] = t_f - om.FORCE_WINDOW_S
     mc[om.M_LAM] = plant.environment.contact_ratio if plant is not None else float("nan")
     mc[om.M_USAT] = (plant.motor.saturation_voltage if plant is not None

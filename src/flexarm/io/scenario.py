@@ -176,7 +176,8 @@ def run_scenario(s: Scenario, *, method: str = "compiled", raise_on_failure: boo
 
     plant, controller, settings = build(s)
     check_log_memory(settings, controller)  # before anything is allocated
-    return simulate(plant, controller, settings, method=method, raise_on_failure=raise_on_failure)
+    return simulate(plant, controller, settings, method=method, raise_on_failure=raise_on_failure,
+                    metric_windows=(s.metrics.t_c, s.metrics.t_p))
 
 def scenario_metrics(s: Scenario, result):
     """:func:`flexarm.analysis.metrics.paper_metrics` with the scenario's windows."""

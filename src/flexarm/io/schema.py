@@ -8,7 +8,7 @@ import re
 import typing
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .._validation import Frozen
 from ..control.apidsmc import APIDSMC
@@ -32,11 +32,25 @@ _ANGLE_UNIT = re.compile(r"\[rad(/s²?)?\]")
 class MetricWindows(Frozen):
     """Windows of the paper's criteria, eq. (54)."""
 
-    t_c: float = Field(3.0, ge=0, description="end of the position window of e_p [s]")
+    t_c: float | Literal["contact"] = Field(
+        3.0, description="end of the position window of e_p [s], or \"contact\": the first "
+        "contact (the force window then starts at t_p or at the contact, whichever is later)")
     t_p: float = Field(4.5, ge=0, description="start of the force window of e_f [s]")
+
+    @field_validator("t_c", mode="before")
+    @classmethod
+    def _time_or_contact(cls, value):
+        if value == "contact":
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value < 0:
+            raise ValueError('expected a time ≥ 0 [s] or "contact" (the first contact)')
+        return float(value)
 
     @model_validator(mode="after")
     def _ordered(self):
+        if self.t_c == "contact":
+            return self
         if not self.t_p > self.t_c:
             raise ValueError(f"t_p = {self.t_p!r} must be > t_c = {self.t_c!r} "
                              "(the paper's t_p ∈ (t_c, t_f))")

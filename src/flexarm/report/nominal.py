@@ -60,7 +60,7 @@ def measures(scenario, result, metrics) -> dict[str, float]:
     u = np.asarray(result["applied_voltage"])
     force = np.asarray(result["contact_force"])
     t_contact = metrics.t_contact_s
-    free = t < (t_contact if np.isfinite(t_contact) else t_c)
+    free = t < (t_contact if np.isfinite(t_contact) else t_c if t_c != "contact" else np.inf)
     gains = {}
     for key in ("K_P", "K_I", "K_D"):
         g = np.asarray(result[key])

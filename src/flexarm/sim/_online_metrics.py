@@ -7,6 +7,13 @@ them sample by sample (batches keep nothing else), and
 with whatever windows it is asked for.
 
 Config vector ``mc``: see M_* below; accumulator vector ``ma``: A_*.
+
+``mc[M_TC]`` NaN means ``metrics.t_c = "contact"``: the position window of e_p ends at the
+first contact event (the whole run when there is none), and the force window of e_f starts
+at t_p or at that contact, whichever is later (at t_p when there is none). Force samples
+after t_p but before any contact are held in ``A_FPEND`` and dropped when the contact
+comes; with a fixed t_c that slot stays 0, so the numbers are those of the fixed windows,
+bit for bit.
 """
 
 from __future__ import annotations
@@ -26,8 +33,16 @@ FORCE_WINDOW_S = 1.0
 NMC = M_TRAJ + NTRAJ
 
 (A_POS, A_FORCE, A_U, A_UMAX, A_NSAT, A_TCONTACT, A_NSEP, A_FFINAL, A_LAMFINAL, A_SETTLE,
- A_FREEMAX, A_NSAMPLES, A_NFREE, A_FLAST) = range(14)
-NMA = 14
+ A_FREEMAX, A_NSAMPLES, A_NFREE, A_FLAST, A_FPEND) = range(15)
+NMA = 15
+
+#: the value of ``metrics.t_c`` that makes the windows follow the first contact
+T_C_CONTACT = "contact"
+
+
+def t_c_slot(t_c) -> float:
+    """``mc[M_TC]`` of a window end t_c [s], or of ``"contact"`` (NaN: follow the contact)."""
+    return math.nan if t_c == T_C_CONTACT else float(t_c)
 
 _G = 180.0 / math.pi
 LAMBDA_SETTLE_TOL = 0.01
@@ -59,11 +74,26 @@ def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
     command u and applied ua [V], λ̂ (NaN when the controller has none)."""
     tol = 1e-6 * T
     track = (thd - tht) * _G
-    if t <= mc[M_TC] + tol:
-        ma[A_POS] += track * track
-    if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
-        df = mc[M_FD] - fe
-        ma[A_FORCE] += df * df
+    t_c = mc[M_TC]
+    if np.isnan(t_c):  # t_c = "contact": the windows follow the first contact (eq. 54)
+        t_contact = ma[A_TCONTACT]
+        free = np.isnan(t_contact)
+        if free or t <= t_contact + tol:
+            ma[A_POS] += track * track
+        if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
+            df = mc[M_FD] - fe
+            if free:
+                ma[A_FPEND] += df * df
+            else:
+                ma[A_FORCE] += df * df
+        if not free:
+            ma[A_FPEND] = 0.0  # the samples before the contact are not in the force window
+    else:
+        if t <= t_c + tol:
+            ma[A_POS] += track * track
+        if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
+            df = mc[M_FD] - fe
+            ma[A_FORCE] += df * df
     if t >= mc[M_TLAST] - tol and t <= mc[M_TF] + tol:
         err = abs(fe - mc[M_FD])
         if np.isnan(ma[A_FLAST]) or err > ma[A_FLAST]:
@@ -120,7 +150,7 @@ def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[s
     (eqs. 54–55: every sum normalised by t_f)."""
     t_f = mc[M_TF]
     e_p = math.sqrt(ma[A_POS] * T / t_f)
-    e_f = math.sqrt(ma[A_FORCE] * T / t_f)
+    e_f = math.sqrt((ma[A_FORCE] + ma[A_FPEND]) * T / t_f)  # A_FPEND: see the docstring
     f_d = mc[M_FD]
     lam_final = ma[A_LAMFINAL]
     settled = abs(lam_final - mc[M_LAM]) <= LAMBDA_SETTLE_TOL if math.isfinite(lam_final) \

@@ -41,6 +41,7 @@ from ._online_metrics import (
     NMC,
     metrics_events,
     metrics_reset,
+    t_c_slot,
 )
 from .result import Event, SimulationResult
 from .status import Status
@@ -71,7 +72,7 @@ def _check_types(plant, settings, initial):
 
 def simulate(plant: PlantParams, controller, settings: SimSettings | None = None, *,
              initial: InitialState | None = None, method: str = "compiled",
-             sensors: SensorParams | None = None, metric_windows: tuple[float, float] = (3.0, 4.5),
+             sensors: SensorParams | None = None, metric_windows: tuple = (3.0, 4.5),
              plant_vector: np.ndarray | None = None, checking_rtol: float = 1e-11,
              raise_on_failure: bool = False) -> SimulationResult:
     """Simulate the sampled closed loop plant + controller.
@@ -90,7 +91,8 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         Encoder quantisation, velocity by differencing, coupling-torque noise/offset,
         one-sample computation delay (default: ideal, as in the paper).
     metric_windows : (t_c, t_p)
-        Windows of eq. (54) for the metrics accumulated inside the kernel [s].
+        Windows of eq. (54) for the metrics accumulated inside the kernel [s]; t_c may be
+        ``"contact"`` (the windows follow the first contact, :mod:`._online_metrics`).
     method : {"compiled", "python", "checking"}
         Which path integrates the loop (see module docstring).
     plant_vector : ndarray, optional
@@ -187,7 +189,7 @@ def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
 
     t_c, t_p = windows
     mc = np.zeros(NMC)
-    mc[M_TC], mc[M_TP], mc[M_TF] = t_c, t_p, settings.duration
+    mc[M_TC], mc[M_TP], mc[M_TF] = t_c_slot(t_c), t_p, settings.duration
     mc[M_TLAST] = settings.duration - FORCE_WINDOW_S
     mc[M_FD] = float(getattr(controller, "desired_force", 0.0) or 0.0)
     mc[M_LAM] = plant.environment.contact_ratio
