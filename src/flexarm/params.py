@@ -178,6 +178,9 @@ class SimSettings(Frozen):
         100.0, gt=0, description="|angle| beyond which a run is declared diverged [rad]"
     )
     max_events_per_tick: int = Field(64, ge=1, le=100000)
+    log_every: int = Field(
+        1, ge=1, description="the trace keeps every k-th sample (t = 0, kT, 2kT, …); the "
+        "metrics are still accumulated over every sample")
 
     @model_validator(mode="after")
     def _whole_ticks(self):
@@ -192,6 +195,11 @@ class SimSettings(Frozen):
     @property
     def n_ticks(self) -> int:
         return int(round(self.duration / self.sample_time))
+
+    @property
+    def n_logged(self) -> int:
+        """Samples a trace keeps: t = 0, kT, 2kT, … ≤ t_f with k = ``log_every``."""
+        return self.n_ticks // self.log_every + 1
 
 
 # --------------------------------------------------------------------------- presets

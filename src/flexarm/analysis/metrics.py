@@ -185,6 +185,8 @@ def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: floa
         lam_hat = np.asarray(result["lambda_hat"], dtype=float)
     except KeyError:
         lam_hat = np.full(t.size, np.nan)
+    if getattr(settings, "log_every", 1) > 1:  # decimated: the kernel's sums, every sample
+        return _from_kernel(result, mc, T)
     ev_t, ev_code = event_arrays(result.events)
     ma = np.zeros(om.NMA)
     om.metrics_from_trace(ma, mc, T, t, theta_d, np.asarray(result["tip_angle"], dtype=float),
@@ -192,3 +194,26 @@ def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: floa
                           np.asarray(result["command_voltage"], dtype=float), u, lam_hat,
                           ev_t, ev_code)
     return PaperMetrics(**om.metrics_from_accumulator(ma, mc, T), status=str(result.status))
+
+
+def _from_kernel(result, mc: np.ndarray, T: float) -> PaperMetrics:
+    """The metrics of a run whose trace keeps every k-th sample (``sim.log_every`` = k > 1):
+    the kernel accumulated them over every sample, with its windows; other windows would
+    need the samples the trace dropped, so they are refused."""
+    from ..sim import _online_metrics as om
+
+    ma = getattr(result, "kernel_metrics", None)
+    used = getattr(result, "kernel_metric_config", None)
+    slots = [om.M_TC, om.M_TP, om.M_TF, om.M_FD, om.M_TLAST]
+    if ma is None or used is None or not np.array_equal(
+            np.asarray(used)[slots], mc[slots], equal_nan=True):
+        def text(v):
+            return "contact" if v is not None and math.isnan(v[om.M_TC]) else (
+                "?" if v is None else f"{v[om.M_TC]:g}")
+        raise ParameterError(
+            f"paper_metrics: the trace keeps every {result.log_every}-th sample "
+            f"(sim.log_every = {result.log_every}), so its metrics are the kernel's, "
+            f"accumulated with t_c = {text(used)}, t_p, t_f, F_d of the run; these windows "
+            f"(t_c = {text(mc)}) need sim.log_every = 1")
+    return PaperMetrics(**om.metrics_from_accumulator(np.asarray(ma), np.asarray(used), T),
+                        status=str(result.status))

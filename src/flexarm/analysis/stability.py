@@ -127,6 +127,11 @@ def lumped_disturbance(result) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]
     """(t, e, ê, source) on t_k, k = 0 … N−2; see the module docstring for the definition."""
     if getattr(result.controller, "observer", None) is None:
         raise ParameterError("stability: the run's controller is not the APIDSMC (no σ, ê)")
+    every = getattr(result.settings, "log_every", 1)
+    if every > 1:  # differences over one sample need every sample
+        raise ParameterError(f"stability: the trace keeps every {every}-th sample "
+                             "(sim.log_every); the disturbance needs every sample: "
+                             "sim.log_every = 1")
     if result.controller.observer:
         e, source = disturbance_from_observer(result), "observer"
         e_hat = np.asarray(result["e_hat"], dtype=float)[:-1]

@@ -124,15 +124,18 @@ def sense(y, ym, sp, gl_noise, k, thm_prev, T):
     ym[Y_GL] = y[Y_GL] + sp[SP_GL_OFFSET] + noise
 
 
-# loop state vector ``ls``: what the sampling loop itself remembers between samples
-LS_THM_PREV, LS_U_PREV = range(2)
-NLS = 2
+# loop state vector ``ls``: what the sampling loop itself remembers between samples, and
+# the stride of its log (LS_LOG_EVERY: sample k goes to column k / stride when the stride
+# divides k; 0 in a loop that keeps no log, e.g. the batches)
+LS_THM_PREV, LS_U_PREV, LS_LOG_EVERY = range(3)
+NLS = 3
 TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
 def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
-    """Sample k, second half: delay, saturation, divergence check, log, metrics.
+    """Sample k, second half: delay, saturation, divergence check, log (every
+    ``ls[LS_LOG_EVERY]``-th sample, when ``sig`` has columns), metrics (every sample).
 
     Returns (code, u, ua): TICK_DIVERGED (nothing logged), TICK_LAST or TICK_CONTINUE.
     """
@@ -147,6 +150,8 @@ def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, m
     if is_diverged(x, y, u_new, div_angle, T):
         return TICK_DIVERGED, u, ua
     if sig.shape[1] > 0:
-        log_row(sig, k, t, y, u, ua)
+        every = max(1, int(ls[LS_LOG_EVERY]))  # sim.log_every: every k-th sample logged
+        if k % every == 0:
+            log_row(sig, k // every, t, y, u, ua)
     metrics_tick(ma, mc, k, t, T, y, u, ua, row)
     return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua

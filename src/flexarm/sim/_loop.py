@@ -18,6 +18,7 @@ import numpy as np
 from .._jit import njit, prange
 from ..plant.layout import EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NY, Y_THM
 from ._kernel import (
+    LS_LOG_EVERY,
     LS_THM_PREV,
     NLS,
     NSIG,
@@ -42,12 +43,13 @@ model = plant.model
 
 @njit(cache=True)
 def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise, mc, ma, sig,
-                internals, ev_t, ev_code, ev_x, keep_events, info, x_end):
+                internals, ev_t, ev_code, ev_x, keep_events, info, x_end, log_every):
     """Run the controller against the plant for n_ticks samples.
 
-    Logs columns 0..n_ticks of ``sig`` (shape (NSIG, n_ticks + 1), rows
-    :data:`flexarm.sim._kernel.SIGNALS`) and ``internals`` (shape (n_internals, n_ticks + 1))
-    when ``sig`` has columns (an empty ``sig`` logs nothing: batch mode); accumulates the
+    Logs every ``log_every``-th sample k into column k / log_every of ``sig`` (shape
+    (NSIG, n_ticks // log_every + 1), rows :data:`flexarm.sim._kernel.SIGNALS`) and of
+    ``internals`` (n_internals rows) when ``sig`` has columns (an empty ``sig`` logs
+    nothing: batch mode); accumulates the
     metrics configured by ``mc`` into ``ma`` (:mod:`flexarm.sim._online_metrics`). Events go
     to ev_t/ev_code/ev_x (kept when ``keep_events``, else only folded into the metrics).
     ``info`` receives status, last valid row, event counts and the mode at the end (or at
@@ -69,6 +71,7 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
     n_int = internals.shape[0]
     row = np.zeros(n_int)  # the controller's internals of the current sample
     logging = sig.shape[1] > 0
+    ls[LS_LOG_EVERY] = log_every if logging else 0
     status = STATUS_COMPLETED
     last = n_ticks
     metrics_reset(ma)
@@ -80,9 +83,9 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
             for j in range(n_int):
                 row[j] = 0.0
         u_new = controller_step(k, k * T, ym, cp, cs, row)
-        if logging:
+        if logging and k % log_every == 0:
             for j in range(n_int):
-                internals[j, k] = row[j]
+                internals[j, k // log_every] = row[j]
         code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row,
                                  mc, ma)
         if code == TICK_DIVERGED:
@@ -123,7 +126,7 @@ def run_variant(i, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOIS
     cs = CS0[i].copy()
     closed_loop(P[i], X0[i], CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev, SP[i],
                 NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, ev_x, False, INFO[i],
-                XEND[i])
+                XEND[i], 1)
 
 
 @njit(cache=True, parallel=True)

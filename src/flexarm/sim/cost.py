@@ -7,7 +7,8 @@
   refused with a :class:`~flexarm.errors.ParameterError` naming the count it would need and
   the parameter that made the model stiff: the one whose paper-preset value lowers the
   fastest rate the most.
-* **Memory.** A run logs every sample of every signal and controller internal (float64).
+* **Memory.** A run logs every ``sim.log_every``-th sample of every signal and controller
+  internal (float64; the metrics still see every sample).
   :func:`check_log_memory` refuses, before anything is allocated, a run whose log would
   exceed :func:`memory_limit` (half the machine's memory; ``FLEXARM_MAX_LOG_BYTES``
   overrides it).
@@ -109,15 +110,24 @@ def memory_limit() -> int:
 
 
 def log_bytes(settings, controller=None) -> int:
-    """Bytes of the float64 log of a run: samples × (signals + controller internals)."""
+    """Bytes of the float64 log of a run: logged samples (every ``sim.log_every``-th) ×
+    (signals + controller internals)."""
     from ._kernel import SIGNALS
 
     columns = len(SIGNALS) + len(getattr(controller, "internal_names", ()) or ())
-    return (int(settings.n_ticks) + 1) * columns * 8
+    return int(settings.n_logged) * columns * 8
 
 
 def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
+
+
+def _every_needed(settings, need: int, limit: int) -> int:
+    """The smallest ``sim.log_every`` whose log fits in ``limit`` bytes (``need`` at the
+    current stride)."""
+    per_sample = need / settings.n_logged
+    fits = max(2, int(limit // per_sample))  # samples that fit: 0 and at least one more
+    return max(settings.log_every + 1, math.ceil(settings.n_ticks / (fits - 1)))
 
 
 def check_log_memory(settings, controller=None, *, runs: int = 1) -> int:
@@ -127,9 +137,11 @@ def check_log_memory(settings, controller=None, *, runs: int = 1) -> int:
     if need > limit:
         raise ParameterError(
             f"sim.duration = {settings.duration:g} s at sim.sample_time = "
-            f"{settings.sample_time:g} s logs {settings.n_ticks + 1:.4g} samples"
+            f"{settings.sample_time:g} s with sim.log_every = {settings.log_every} logs "
+            f"{settings.n_logged:.4g} samples"
             + (f" × {runs} runs" if runs > 1 else "")
             + f": {_gib(need)}, more than the memory limit {_gib(limit)} (half this machine's "
-            "memory; FLEXARM_MAX_LOG_BYTES sets it); shorten sim.duration or lengthen "
-            "sim.sample_time")
+            "memory; FLEXARM_MAX_LOG_BYTES sets it); raise sim.log_every (keep every k-th "
+            f"sample; ≥ {_every_needed(settings, need, limit)} here), shorten sim.duration "
+            "or lengthen sim.sample_time")
     return need

@@ -133,8 +133,9 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     names = tuple(controller.internal_names) if compiled else stepper.internal_names
     # every entry read back is written first (rows up to the last logged sample, events up
     # to the count), so the logs need no zeroing: np.empty costs nothing for unused pages
-    sig = np.empty((K.NSIG, n + 1))  # signal-major: each signal a contiguous row
-    internals = np.empty((max(1, len(names)), n + 1))
+    every = settings.log_every  # the trace keeps samples 0, every, 2·every, …
+    sig = np.empty((K.NSIG, settings.n_logged))  # signal-major: each signal a contiguous row
+    internals = np.empty((max(1, len(names)), settings.n_logged))
     ev_t = np.empty(MAX_EVENTS)
     ev_code = np.empty(MAX_EVENTS, dtype=np.int64)
     ev_x = np.empty(MAX_EVENTS * x0.shape[0])
@@ -150,7 +151,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
         kernel.closed_loop(p, x0, cp, cs, T, n, nsub, settings.divergence_angle,
                            settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals,
-                           ev_t, ev_code, ev_x, True, info, x_end)
+                           ev_t, ev_code, ev_x, True, info, x_end, every)
     else:
         if compiled:
             stepper = controller.stepper(plant, settings)
@@ -165,7 +166,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
                      ma, sig, internals, ev_t, ev_code, ev_x, info, x_end)
 
     return _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
-                        settings, controller, method, nsub, raise_on_failure, sensors, ma, p)
+                        settings, controller, method, nsub, raise_on_failure, sensors, ma, p, mc)
 
 
 def sensor_vectors(sensors: SensorParams, n_ticks: int) -> tuple[np.ndarray, np.ndarray]:
@@ -214,6 +215,8 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     ls = np.zeros(K.NLS)
     status, last = K.STATUS_COMPLETED, n
     row = np.zeros(internals.shape[0])
+    every = settings.log_every
+    ls[K.LS_LOG_EVERY] = every
     metrics_reset(ma)
     for k in range(n + 1):
         plant.outputs(x, mode, p, y)
@@ -222,7 +225,8 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
         u_new = float(stepper.step(k, k * T, ym.copy()))
         if names:
             row[: len(names)] = np.asarray(stepper.internals)[: len(names)]
-            internals[:, k] = row
+            if k % every == 0:
+                internals[:, k // every] = row
         code, u, ua = K.tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
                                  sig, row, mc, ma)
         if code == K.TICK_DIVERGED:
@@ -243,10 +247,10 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
 
 
 def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant, settings,
-                 controller, method, nsub, raise_on_failure, sensors, ma, p):
+                 controller, method, nsub, raise_on_failure, sensors, ma, p, mc):
     status = Status.from_code(info[K.I_STATUS]).value
     last = int(info[K.I_LAST])
-    rows = slice(0, last + 1)
+    rows = slice(0, last // settings.log_every + 1)  # the logged samples up to the last good
     # the logs are signal-major: every signal is a contiguous row of the kernel's array
     sig_t = sig[:, rows]
     int_t = internals[:, rows]
@@ -279,6 +283,7 @@ def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
                               controller=controller, method=method, substeps=nsub,
                               final_state=x_end.copy(), events_lost=int(info[K.I_EV_LOST]),
                               sensors=sensors, kernel_metrics=ma.copy(),
+                              kernel_metric_config=mc.copy(),
                               internal_units=_internal_units(controller, names))
     if raise_on_failure:
         result.raise_for_status()

@@ -47,6 +47,8 @@ class SimulationResult:
     sensors: Any = None
     #: metrics accumulated inside the kernel (:mod:`flexarm.sim._online_metrics`, A_* slots)
     kernel_metrics: Any = None
+    #: the configuration those metrics were accumulated with (``mc``, M_* slots)
+    kernel_metric_config: Any = None
     #: units and long names of the controller internals, as the controller declares them
     internal_units: dict[str, tuple[str, str]] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=lambda: {n: u for n, u, _ in SIGNALS})
@@ -56,6 +58,11 @@ class SimulationResult:
     @property
     def t(self) -> np.ndarray:
         return self.signals["time"]
+
+    @property
+    def log_every(self) -> int:
+        """The trace's stride in samples (``sim.log_every``; 1: every sample logged)."""
+        return int(getattr(self.settings, "log_every", 1) or 1)
 
     @property
     def success(self) -> bool:
