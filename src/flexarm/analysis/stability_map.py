@@ -88,6 +88,7 @@ def stability_map(s, x: str = "J", y: str = "v", *, x_factors, y_factors, gains=
     t0 = time.perf_counter()
     batch = simulate_batch(plants, s.controller, s.sim, metric_windows=(s.metrics.t_c,
                                                                         s.metrics.t_p),
+                           initials=[s.initial] * len(plants), sensors=[s.sensors] * len(plants),
                            threads=threads)
     wall = time.perf_counter() - t0
     shape = (yf.size, xf.size)

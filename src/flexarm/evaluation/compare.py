@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..params import DEG_PER_RAD
+from ..io.scenario import run_options
 
 __all__ = ["DEFAULT_CONTROLLERS", "MC_RANGES", "TABLE_COLUMNS", "TASK_FIELDS", "Comparison",
            "build_controller", "compare"]
@@ -237,7 +238,7 @@ def _robustness(name, scenario, params) -> dict:
     for study, label, overrides, group, is_nominal in battery:
         s = _with(scenario, overrides)
         c = build_controller(name, s, **params)
-        r = simulate(s.plant, c, s.sim)
+        r = simulate(s.plant, c, s.sim, **run_options(s))
         m = _metrics(s, r)
         runs.append({"study": study, "label": label, "group": group, "result": r,
                      "perturbed": not is_nominal, **m})
@@ -277,6 +278,8 @@ def _monte_carlo(controller, scenario, plants) -> dict:
     from ..sim.batch import simulate_batch
 
     r = simulate_batch(plants, controller, scenario.sim,
+                       initials=[scenario.initial] * len(plants),
+                       sensors=[scenario.sensors] * len(plants),
                        metric_windows=(scenario.metrics.t_c, scenario.metrics.t_p))
     keys = ("e_p_deg", "e_f_N", "rmsv_V", "u_max_V", "force_error_final_pct")
     arrays = {k: np.asarray(r.metrics[k], dtype=float) for k in keys}
@@ -325,12 +328,13 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     out = Comparison(scenario=scenario)
     for n, c in controllers.items():
         say(f"{n}: the scenario as given")
-        result = simulate(scenario.plant, c, scenario.sim)
+        result = simulate(scenario.plant, c, scenario.sim, **run_options(scenario))
         cr = ControllerRuns(name=n, controller=c, summary=_summary(scenario, c, result),
                             result=result, nominal={})
         for lam in sorted(PAPER_RUNS, reverse=True):
             s = apply_overrides(scenario, [f"plant.environment.contact_ratio={lam!r}"])
-            r = simulate(s.plant, build_controller(n, s, **params.get(n, {})), s.sim)
+            r = simulate(s.plant, build_controller(n, s, **params.get(n, {})), s.sim,
+                         **run_options(s))
             cr.nominal[lam] = _metrics(s, r)
         if robustness:
             say(f"{n}: the §6.2–6.5 battery")

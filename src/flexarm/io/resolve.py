@@ -306,6 +306,8 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     full["controller"] = controller
     full["sim"] = conv.get("sim", {})
     full["metrics"] = conv.get("metrics", {})
+    full["sensors"] = conv.get("sensors", {})
+    full["initial"] = conv.get("initial", {})
     if full["name"] == "" and default_name is None:
         problems.append("name: required key is missing (a short name such as 'paper-08')")
         fail(problems)
@@ -355,6 +357,21 @@ def _diff(a: dict, b: dict) -> dict:
             out[key] = copy.deepcopy(value)
     return out
 
+def _refuse_both_units(parsed: list) -> None:
+    """``--set X=…`` together with ``--set X_deg=…`` is refused, as both keys in a file are."""
+    seen: dict[tuple[str, ...], tuple[str, str]] = {}
+    for path, _, item in parsed:
+        leaf = path[-1]
+        base = leaf[: -len(_DEG)] if leaf.endswith(_DEG) else leaf
+        key = (*path[:-1], base)
+        other = seen.get(key)
+        if other is not None and other[0] != leaf:
+            where = ".".join(path[:-1])
+            raise ParameterError(
+                f"--set {other[1]!r} and --set {item!r}: give either {where}.{base} [rad] or "
+                f"{where}.{base}{_DEG} [deg], not both")
+        seen.setdefault(key, (leaf, item))
+
 def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
                     carry_nominal: bool = True) -> Scenario:
     """A new scenario with ``key.path=value`` overrides (the CLI's ``--set``).
@@ -381,6 +398,7 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
                                  "plant.environment.contact_ratio=0.7")
         parsed.append((path, _parse_literal(raw.strip(), item), item))
     parsed = expand_design(parsed)
+    _refuse_both_units(parsed)  # after design.X became plant.X and nominal.X
     data = _plain(_scenario_table(s))
     if not carry_nominal:  # keep the controller's whole model (its unread fields follow)
         data["nominal"] = drop_unread(_plain(_model_table(s.nominal)))

@@ -33,9 +33,15 @@ A scenario file is *sparse*: it names a preset and overrides what differs from i
     sample_time = 0.001
     duration = 10.0
 
-    [metrics]                        # windows of eq. (54)
+    [metrics]                        # windows of eq. (54); t_c = "contact": the first contact
     t_c = 3.0
     t_p = 4.5
+
+    [sensors]                        # flexarm.params.SensorParams (default: ideal, the paper's)
+    encoder_resolution_deg = 0.01    # θm quantum; also velocity, torque_noise_std, seed, …
+
+    [initial]                        # flexarm.params.InitialState (default: at rest at zero)
+    motor_angle_deg = 1.0
 
 Decisions (not forced by the issue):
 
@@ -90,6 +96,7 @@ __all__ = [
     "key_lines",
     "list_scenarios",
     "load_scenario",
+    "run_options",
     "run_scenario",
     "scenario_from_dict",
     "scenario_metrics",
@@ -169,6 +176,13 @@ def build(s: Scenario):
     """(plant, controller, settings) for :func:`flexarm.sim.engine.simulate`."""
     return s.plant, s.controller, s.sim
 
+def run_options(s: Scenario) -> dict:
+    """The keyword arguments of :func:`~flexarm.sim.engine.simulate` (and, each as a
+    one-element list, of :func:`~flexarm.sim.batch.simulate_batch`) a scenario sets beyond
+    (plant, controller, settings): its initial state, its sensors, its metric windows."""
+    return {"initial": s.initial, "sensors": s.sensors,
+            "metric_windows": (s.metrics.t_c, s.metrics.t_p)}
+
 def run_scenario(s: Scenario, *, method: str = "compiled", raise_on_failure: bool = False):
     """Simulate a scenario; returns the :class:`~flexarm.sim.result.SimulationResult`."""
     from ..sim.cost import check_log_memory
@@ -177,7 +191,7 @@ def run_scenario(s: Scenario, *, method: str = "compiled", raise_on_failure: boo
     plant, controller, settings = build(s)
     check_log_memory(settings, controller)  # before anything is allocated
     return simulate(plant, controller, settings, method=method, raise_on_failure=raise_on_failure,
-                    metric_windows=(s.metrics.t_c, s.metrics.t_p))
+                    **run_options(s))
 
 def scenario_metrics(s: Scenario, result):
     """:func:`flexarm.analysis.metrics.paper_metrics` with the scenario's windows."""

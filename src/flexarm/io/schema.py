@@ -16,7 +16,9 @@ from ..control.registry import controller_class, name_of
 from ..errors import ParameterError
 from ..params import (
     DEG_PER_RAD,
+    InitialState,
     PlantParams,
+    SensorParams,
     SimSettings,
 )
 from .design import mismatch
@@ -71,6 +73,10 @@ class Scenario(Frozen):
                             "+ DO); [controller] kind names it (flexarm.control.registry)")
     sim: SimSettings = Field(default_factory=SimSettings, description="sampling and integration")
     metrics: MetricWindows = Field(default_factory=MetricWindows, description="eq. (54) windows")
+    sensors: SensorParams = Field(default_factory=SensorParams, description="what the "
+                                  "controller measures (default ideal, as in the paper)")
+    initial: InitialState = Field(default_factory=InitialState, description="the plant's "
+                                  "initial state (default at rest at zero)")
 
     @model_validator(mode="after")
     def _windows_inside_run(self):
@@ -93,7 +99,8 @@ class Scenario(Frozen):
 #: top-level tables of a scenario file and the parameter class each one fills
 _SECTIONS: dict[str, type[BaseModel]] = {
     "plant": PlantParams, "nominal": PlantParams, "controller": APIDSMC,
-    "sim": SimSettings, "metrics": MetricWindows,
+    "sim": SimSettings, "metrics": MetricWindows, "sensors": SensorParams,
+    "initial": InitialState,
 }
 
 _TOP_SCALARS = ("name", "description", "preset")
@@ -249,6 +256,8 @@ def _scenario_table(s: Scenario) -> dict:
     d["controller"] = _controller_table(s.controller)
     d["sim"] = _model_table(s.sim)
     d["metrics"] = _model_table(s.metrics)
+    d["sensors"] = _model_table(s.sensors)
+    d["initial"] = _model_table(s.initial)
     return d
 
 def _plain(table):

@@ -75,6 +75,8 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
         first = scenarios[idx[0]]
         batch = simulate_batch([scenarios[i].plant for i in idx],
                                [scenarios[i].controller for i in idx], first.sim,
+                               initials=[scenarios[i].initial for i in idx],
+                               sensors=[scenarios[i].sensors for i in idx],
                                metric_windows=(first.metrics.t_c, first.metrics.t_p),
                                parallel=parallel, threads=threads)
         for j, i in enumerate(idx):
@@ -147,8 +149,8 @@ def _chunk_traces(scenarios, start: int):
         if s is None:
             continue
         if n_time is None:
-            n_time = s.sim.n_ticks + 1
-            time_axis = np.arange(n_time) * s.sim.sample_time
+            n_time = s.sim.n_logged  # every sim.log_every-th sample, as the kernel logs
+            time_axis = (np.arange(n_time) * s.sim.log_every) * s.sim.sample_time
         r = run_scenario(s)
         runs.append(start + i)
         for name in TRACE_SIGNALS + TRACE_INTERNALS:

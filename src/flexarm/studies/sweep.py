@@ -55,11 +55,11 @@ def base_value(scenario, key: str):
         node = scenario.controller.nominal
     elif head == "design":
         node = scenario.plant
-    elif head in ("plant", "controller", "sim", "metrics"):
+    elif head in ("plant", "controller", "sim", "metrics", "sensors", "initial"):
         node = getattr(scenario, head)
     else:
         raise ParameterError(f"{key}: unknown key (a key path starts with plant, nominal, "
-                             "design, controller, sim or metrics)")
+                             "design, controller, sim, metrics, sensors or initial)")
     from pydantic import BaseModel
 
     for part in rest:
