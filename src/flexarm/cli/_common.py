@@ -73,6 +73,21 @@ def _errors(verbose: bool):
         raise typer.Exit(EXIT_SIM_FAILED) from None
 
 
+def _output(path: Path | None, *, directory: bool = True) -> Path | None:
+    """The one check of ``-o`` for every command, before any work: the directory (or the
+    file's parent) is created if needed and probed; a path that cannot be written (an
+    existing file where a directory is meant, read-only, under a file) exits 2 with one
+    line naming the path and the reason."""
+    if path is None:
+        return None
+    from ..io.results import OutputError, check_writable
+
+    try:
+        return check_writable(path, directory=directory)
+    except OutputError as exc:
+        raise _Exit(EXIT_BAD_INPUT, str(exc)) from None
+
+
 def _quiet(quiet: bool) -> bool:
     return quiet or _flags().get("quiet", False)
 

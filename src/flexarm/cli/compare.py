@@ -7,7 +7,18 @@ from pathlib import Path
 
 import typer
 
-from ._common import _QUIET, _SET, _VERBOSE, _console, _errors, _fmt, _load, _quiet, _text
+from ._common import (
+    _QUIET,
+    _SET,
+    _VERBOSE,
+    _console,
+    _errors,
+    _fmt,
+    _load,
+    _output,
+    _quiet,
+    _text,
+)
 
 _DEFAULT_HELP = ("Controller name (built in, or registered under the entry-point group "
                  "flexarm.controllers). Repeatable. Default: apidsmc, apidsmc-no-do, "
@@ -40,7 +51,6 @@ def compare_(
     """Run several controllers through the paper's evaluation of one scenario."""
     with _errors(verbose):
         from ..evaluation.compare import DEFAULT_CONTROLLERS, compare
-        from ..io.results import check_writable
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
@@ -49,7 +59,7 @@ def compare_(
 
         def ready():  # after every controller was built and checked: nothing written before
             if output is not None:
-                check_writable(output, directory=True)
+                _output(output)
 
         def progress(line: str):
             if not quiet:

@@ -9,6 +9,7 @@ import typer
 
 from ..scenarios import PAPER_RUNS as TABLE3_SCENARIOS
 from ._common import (
+    _output,
     EXIT_SIM_FAILED,
     _Exit,
     _QUIET,
@@ -40,10 +41,9 @@ def report_(
 ):
     """Run every paper scenario and study; write the reproduction report (HTML + Markdown)."""
     with _errors(verbose):
-        from ..io.results import check_writable
         from ..report import build_report, write_html, write_markdown
 
-        check_writable(output, directory=True)
+        _output(output)
         console = _console(stderr=True)
         show = not _quiet(quiet) and console.is_terminal
         if show:
@@ -94,11 +94,10 @@ def table3(
     with _errors(verbose):
         from .. import __version__
         from ..analysis.metrics import TABLE_III
-        from ..io.results import check_writable
         from ..io.scenario import load_scenario, run_scenario, scenario_metrics
 
         if output is not None:
-            check_writable(output, directory=True)
+            _output(output)
         ours: dict = {}
         results: dict = {}
         failed = []

@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ._common import (
+    _output,
     EXIT_SIM_FAILED,
     _Exit,
     _METRIC_ROWS,
@@ -47,16 +48,15 @@ def run(
     verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
         from .. import __version__
-        from ..io.results import check_writable
         from ..io.scenario import run_scenario, scenario_metrics
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
         # outputs are checked before the run: a bad path fails fast and writes nothing
         if output is not None:
-            check_writable(output, directory=not _is_netcdf(output))
+            _output(output, directory=not _is_netcdf(output))
         if csv is not None:
-            check_writable(csv)
+            _output(csv, directory=False)
         result = run_scenario(s)
         metrics = scenario_metrics(s, result)
         record = metrics.to_dict()

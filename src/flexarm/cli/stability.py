@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from ._common import (
+    _output,
     EXIT_SIM_FAILED,
     _Exit,
     _SET,
@@ -35,11 +36,11 @@ def stability_(
     """The paper's §4 conditions and bounds (eqs. 48–53) beside the simulated sups (SI)."""
     with _errors(verbose):
         from ..analysis.stability import scenario_stability, stability_figure
-        from ..io.results import check_writable, write_text
+        from ..io.results import write_text
 
         s = _load(scenario, set_)
         if output is not None:
-            check_writable(output, directory=True)
+            _output(output)
         report, traces, result = scenario_stability(s, t_start=t_start)
         record = report.to_dict()
         if as_json:

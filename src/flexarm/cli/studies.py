@@ -147,7 +147,7 @@ def _base(scenario: str, sets):
 
 def register(app: typer.Typer) -> None:
     """Add the ``study``, ``sweep`` and ``mc`` commands to ``app``."""
-    from ._common import _errors
+    from ._common import _errors, _output
 
     @app.command("study")
     def study(
@@ -173,7 +173,8 @@ def register(app: typer.Typer) -> None:
 
                 raise ParameterError(f"study = {name!r}: unknown study; valid studies are "
                                      f"{', '.join(PAPER_STUDIES)}")
-            directory = output if output is not None else Path("flexarm-out") / f"study-{name}"
+            directory = _output(output if output is not None
+                                else Path("flexarm-out") / f"study-{name}")
             report = run_paper_study(name, workers=workers, scheduler=scheduler,
                                      progress=_progress(quiet, as_json), duration=duration,
                                      directory=directory)
@@ -218,8 +219,8 @@ def register(app: typer.Typer) -> None:
             base = _base(scenario, set_)
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
                               chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
-            directory = output if output is not None else \
-                Path("flexarm-out") / f"sweep-{plan.key()[:10]}"
+            directory = _output(output if output is not None
+                                else Path("flexarm-out") / f"sweep-{plan.key()[:10]}")
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet, f"sweep of {base.name} "
@@ -259,8 +260,8 @@ def register(app: typer.Typer) -> None:
                 return
             plan = mc_plan(base, list(dist), samples=samples, seed=seed,
                            chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
-            directory = output if output is not None else \
-                Path("flexarm-out") / f"mc-{plan.key()[:10]}"
+            directory = _output(output if output is not None
+                                else Path("flexarm-out") / f"mc-{plan.key()[:10]}")
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet,

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from ._common import EXIT_BAD_INPUT, _QUIET, _SET, _VERBOSE, _console, _errors, _Exit, _load
-from ._common import _quiet
+from ._common import _output, _quiet
 
 
 def tune_(
@@ -62,6 +62,7 @@ def tune_(
         from ..tuning.study import TuneProblem, completed, run_tune
 
         quiet = _quiet(quiet)
+        _output(output)
         r = get_recipe(recipe) if recipe else {}
         if robust not in AGGREGATES:
             raise _Exit(EXIT_BAD_INPUT, f"--robust {robust!r}: valid values are "

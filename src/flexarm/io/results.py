@@ -128,6 +128,8 @@ def check_writable(path, *, directory: bool = False) -> Path:
     target = path if directory else path.parent
     if not directory and path.is_dir():
         raise OutputError(f"output {str(path)!r} is a directory, expected a file name")
+    if directory and path.exists() and not path.is_dir():
+        raise OutputError(f"output {str(path)!r} is an existing file, expected a directory")
     try:
         target.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=target, prefix=".flexarm-probe-"):
