@@ -25,8 +25,8 @@ def test_files_and_manifest(plan, tmp_path):
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["key"] == plan.key() and manifest["n_runs"] == 7
     assert manifest["n_chunks"] == 4
-    assert sorted(p.name for p in (tmp_path / "parts").iterdir()) == [
-        f"part-{i:05d}.parquet" for i in range(4)]
+    assert sorted(p.name for p in (tmp_path / "parts").iterdir()) == sorted(
+        [f"part-{i:05d}.parquet" for i in range(4)] + [f"part-{i:05d}.json" for i in range(4)])
     table = pd.read_parquet(tmp_path / "runs.parquet")
     pd.testing.assert_frame_equal(table, result.table)
     assert table["run"].tolist() == list(range(7))
@@ -49,7 +49,7 @@ def test_resume_keeps_finished_chunks_and_equals_a_full_run(plan, tmp_path, monk
     monkeypatch.setattr(runner, "run_chunk", dying)
     with pytest.raises(KeyboardInterrupt):
         run_plan(plan, directory=tmp_path)
-    parts = sorted((tmp_path / "parts").iterdir())
+    parts = sorted((tmp_path / "parts").glob("*.parquet"))
     assert len(parts) == 2 and not (tmp_path / "runs.parquet").exists()
     stamps = {p.name: p.stat().st_mtime_ns for p in parts}
     partial = read_table(tmp_path)
@@ -115,3 +115,74 @@ def test_resume_with_other_code_is_refused(plan, tmp_path):
     path.write_text(json.dumps(manifest))
     with pytest.raises(ParameterError, match="other flexarm code"):
         run_plan(plan, directory=tmp_path)
+
+
+def _damage_truncate(path):
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    return "unreadable"
+
+
+def _damage_schema(path):
+    df = pd.read_parquet(path)
+    df["e_p_deg"] = df["e_p_deg"].astype(str)  # same rows, another column type
+    df.to_parquet(path, index=False)
+    return "another schema"
+
+
+def _damage_rows(path):
+    df = pd.read_parquet(path)
+    df.iloc[:1].to_parquet(path, index=False)  # a row lost
+    return "1 rows, the plan's chunk has 2"
+
+
+def _damage_values(path):
+    df = pd.read_parquet(path)
+    df.loc[0, "e_p_deg"] = float("nan")  # same schema and rows, one NaN run
+    df.to_parquet(path, index=False)
+    return "SHA-256"
+
+
+def _damage_record(path):
+    path.with_suffix(".json").unlink()  # a part file nobody recorded
+    return "no record"
+
+
+@pytest.mark.parametrize("damage", [_damage_truncate, _damage_schema, _damage_rows,
+                                    _damage_values, _damage_record])
+def test_resume_recomputes_damaged_parts_and_says_so(plan, tmp_path, damage, capsys):
+    full = run_plan(plan).table
+    run_plan(plan, directory=tmp_path)
+    (tmp_path / "runs.parquet").unlink()
+    parts = tmp_path / "parts"
+    stamps = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.parquet")}
+    why = damage(parts / "part-00001.parquet")
+    capsys.readouterr()
+    resumed = run_plan(plan, directory=tmp_path)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "recomputing 1 damaged part: part-00001.parquet" in err[0], err
+    assert why in err[0]
+    assert resumed.resumed_chunks == 3 and resumed.computed_chunks == 1
+    assert len(resumed.damaged_parts) == 1
+    pd.testing.assert_frame_equal(resumed.table, full, check_exact=True)
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "runs.parquet"), full,
+                                  check_exact=True)
+    for name, stamp in stamps.items():  # only the damaged part was rewritten
+        assert (parts / name).stat().st_mtime_ns == stamp or name == "part-00001.parquet"
+    # and the study is whole again: a second resume computes nothing, says nothing
+    again = run_plan(plan, directory=tmp_path)
+    assert again.computed_chunks == 0 and not capsys.readouterr().err
+
+
+def test_damaged_traces_are_recomputed(short_base, tmp_path, capsys):
+    from flexarm.studies.sweep import sweep_plan
+
+    plan = sweep_plan(short_base, ["controller.observer=true,false"], traces=True)
+    first = run_plan(plan, directory=tmp_path)
+    nc = tmp_path / "traces" / "part-00000.nc"
+    nc.write_bytes(nc.read_bytes()[:1000])
+    capsys.readouterr()
+    resumed = run_plan(plan, directory=tmp_path)
+    assert "traces file differs" in capsys.readouterr().err
+    assert resumed.computed_chunks == 1
+    assert resumed.traces.equals(first.traces)

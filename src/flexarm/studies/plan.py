@@ -100,6 +100,7 @@ class StudyResult:
     directory: Path | None = None
     resumed_chunks: int = 0           # chunks found finished on disk
     computed_chunks: int = 0
+    damaged_parts: tuple = ()         # parts found damaged and recomputed (name and why)
 
     def summary(self, **kw) -> dict:
         from ..io.design import controller_model

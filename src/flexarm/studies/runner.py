@@ -14,13 +14,18 @@ same directory, then :func:`os.replace`):
                             size, chunking, the config itself, the flexarm version and the
                             hash of its sources (a study is only resumed by the same code)
 ``parts/part-NNNNN.parquet`` one row per run of chunk NNNNN (parameters, seed, metrics, status)
+``parts/part-NNNNN.json``    the part's record, written just before it (after its traces):
+                            rows, runs, columns and types, SHA-256 of the part (and traces)
 ``traces/part-NNNNN.nc``     the chunk's full traces (NetCDF), when traces are asked for
 ``runs.parquet``            all rows, ordered by run, once every chunk is done
 ``summary.json``            metric statistics, worst cases, fractions diverged/saturated
 
 A study killed at any point and started again with the same command finds the manifest
 with the same key, keeps the finished parts and runs only the missing chunks; the final
-table is the same as an uninterrupted run's. A run that diverges or fails is a row with
+table is the same as an uninterrupted run's. Every part is checked against its record and
+the plan before it is kept (readable, the SHA-256 it was written with, its schema, its row
+count and runs); a damaged part (truncated, another schema, wrong rows, no record) is
+recomputed, and one line on stderr says which and why. A run that diverges or fails is a row with
 its status, never an exception of the study; a variant whose overrides are out of range
 is a row with status ``"invalid"`` and the error message.
 """
@@ -70,11 +75,6 @@ def _json_default(o):
 
 def _write_parquet(path: Path, df) -> None:
     atomic_write(path, lambda tmp: df.to_parquet(tmp, index=False))
-
-def _write_netcdf(path: Path, ds) -> None:
-    from .._atomic import write_bytes
-
-    write_bytes(path, ds.to_netcdf(engine="h5netcdf"))  # built in memory (see write_bytes)
 
 def read_table(directory) -> Any:
     """The table of a study directory: ``runs.parquet``, or the finished parts so far."""
@@ -173,6 +173,78 @@ def _part_paths(directory: Path, i: int) -> tuple[Path, Path]:
     return (directory / "parts" / f"part-{i:05d}.parquet",
             directory / "traces" / f"part-{i:05d}.nc")
 
+def _record_path(directory: Path, i: int) -> Path:
+    return directory / "parts" / f"part-{i:05d}.json"
+
+def _schema(df) -> list[list[str]]:
+    return [[str(c), str(t)] for c, t in df.dtypes.items()]
+
+def _sha256(data: bytes) -> str:
+    import hashlib
+
+    return hashlib.sha256(data).hexdigest()
+
+def _write_part(directory: Path, i: int, start: int, df, tr) -> None:
+    """The chunk's traces, its record, then its part file (whose presence marks it whole)."""
+    import io
+
+    from .._atomic import write_bytes
+
+    pq, nc = _part_paths(directory, i)
+    record = {"rows": len(df), "first_run": start, "columns": _schema(df)}
+    if tr is not None:
+        data = bytes(tr.to_netcdf(engine="h5netcdf"))
+        write_bytes(nc, data)
+        record["traces_sha256"] = _sha256(data)
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    data = buf.getvalue()
+    record["sha256"] = _sha256(data)
+    _write_json(_record_path(directory, i), record)
+    write_bytes(pq, data)  # last: a part file on disk means the chunk is whole
+
+def _check_part(plan: StudyPlan, directory: Path, i: int, pd):
+    """(table, traces, None) of a finished part that is whole, or (None, None, why) of a
+    damaged one, or (None, None, None) of a part not written yet."""
+    pq, nc = _part_paths(directory, i)
+    rec_path = _record_path(directory, i)
+    if not pq.is_file():  # not written yet (or killed before its last write): to be run
+        return None, None, None
+    try:
+        record = json.loads(rec_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None, None, "no record of how it was written"
+    except (OSError, ValueError) as exc:
+        return None, None, f"its record is unreadable ({exc})"
+    start, variants = plan.chunk(i)
+    data = pq.read_bytes()
+    try:
+        df = pd.read_parquet(pq)
+    except Exception as exc:  # pyarrow raises several kinds on a bad file
+        return None, None, f"unreadable, truncated? ({type(exc).__name__})"
+    if len(df) != len(variants):
+        return None, None, f"{len(df)} rows, the plan's chunk has {len(variants)}"
+    if _schema(df) != record.get("columns"):
+        got = dict(map(tuple, _schema(df)))
+        want = dict(map(tuple, record.get("columns") or []))
+        diff = sorted(set(got.items()) ^ set(want.items()))
+        return None, None, f"another schema ({', '.join(f'{c}: {t}' for c, t in diff[:3])})"
+    runs = df["run"].tolist() if "run" in df else []
+    if runs != list(range(start, start + len(variants))):
+        return None, None, f"rows of other runs than the plan's {start}…{start + len(variants) - 1}"
+    if "label" in df and df["label"].tolist() != [v.label for v in variants]:
+        return None, None, "rows of other variants than the plan's (labels differ)"
+    if _sha256(data) != record.get("sha256"):
+        return None, None, "its content differs from what was written (SHA-256)"
+    tr = None
+    if plan.traces and not bool((df["status"] == "invalid").all()):
+        if not nc.is_file():
+            return None, None, "its traces file is missing"
+        if _sha256(nc.read_bytes()) != record.get("traces_sha256"):
+            return None, None, "its traces file differs from what was written (SHA-256)"
+        tr = _read_netcdf(nc)
+    return df, tr, None
+
 def _connect(scheduler, workers: int | None):
     """(client, cleanup) for a scheduler address, ``"local"`` or a distributed.Client."""
     try:
@@ -250,14 +322,20 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
 def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, progress, pd):
     parts: dict[int, Any] = {}
     traces: dict[int, Any] = {}
+    damaged: list[str] = []
     if directory is not None:
         _open_directory(plan, directory, key)
         for i in range(plan.n_chunks):
-            pq, nc = _part_paths(directory, i)
-            if pq.is_file() and (not plan.traces or nc.is_file() or _no_valid_runs(pq)):
-                parts[i] = pd.read_parquet(pq)
-                if plan.traces and nc.is_file():
-                    traces[i] = _read_netcdf(nc)
+            df, tr, why = _check_part(plan, directory, i, pd)
+            if df is not None:
+                parts[i] = df
+                if tr is not None:
+                    traces[i] = tr
+            elif why is not None:
+                damaged.append(f"{_part_paths(directory, i)[0].name} ({why})")
+        if damaged:
+            print(f"flexarm: {directory}: recomputing {len(damaged)} damaged part"
+                  f"{'s' if len(damaged) > 1 else ''}: {'; '.join(damaged)}", file=sys.stderr)
     resumed = len(parts)
     todo = [i for i in range(plan.n_chunks) if i not in parts]
     done_runs = sum(len(p) for p in parts.values())
@@ -266,10 +344,7 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
     def finish(i, df, tr):
         nonlocal done_runs
         if directory is not None:
-            pq, nc = _part_paths(directory, i)
-            if tr is not None:
-                _write_netcdf(nc, tr)  # traces first: a part file means the chunk is whole
-            _write_parquet(pq, df)
+            _write_part(directory, i, plan.chunk(i)[0], df, tr)
         parts[i] = df
         if tr is not None:
             traces[i] = tr
@@ -302,6 +377,9 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
 
     table = pd.concat([parts[i] for i in range(plan.n_chunks)], ignore_index=True)
     table = table.sort_values("run", ignore_index=True)
+    if table["run"].tolist() != list(range(len(plan.variants))):  # never a corrupt table
+        raise RuntimeError(f"study {plan.name!r}: the parts do not make the plan's "
+                           f"{len(plan.variants)} runs; nothing written")
     ds = None
     if plan.traces and traces:
         import xarray as xr
@@ -310,15 +388,11 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
     if directory is not None:
         _write_parquet(directory / TABLE, table)
     result = StudyResult(plan=plan, table=table, traces=ds, directory=directory,
-                         resumed_chunks=resumed, computed_chunks=len(todo))
+                         resumed_chunks=resumed, computed_chunks=len(todo),
+                         damaged_parts=tuple(damaged))
     if directory is not None:
         _write_json(directory / SUMMARY, result.summary())
     return result
-
-def _no_valid_runs(pq: Path) -> bool:
-    import pandas as pd
-
-    return bool((pd.read_parquet(pq, columns=["status"])["status"] == "invalid").all())
 
 def _read_netcdf(path: Path):
     import xarray as xr
