@@ -88,6 +88,31 @@ def _output(path: Path | None, *, directory: bool = True) -> Path | None:
         raise _Exit(EXIT_BAD_INPUT, str(exc)) from None
 
 
+def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,
+                    batch: bool = False) -> None:
+    """When the kernel scenario ``s`` needs is not in numba's cache yet, compile it now and
+    say so on one stderr line with the time it took (``compiling the simulation kernel
+    (first run only)… 31.2 s``): only on a terminal, or always with ``-v``; never on
+    stdout (``--json`` stays one object), never with ``-q``."""
+    import sys
+    import time
+
+    if _quiet(quiet) or not (verbose or _flags().get("verbose", False) or sys.stderr.isatty()):
+        return
+    from ..sim.compile_cache import compile_kernel, kernel_cached
+
+    if kernel_cached(s.plant, s.controller, batch=batch):
+        return
+    sys.stderr.write("compiling the simulation kernel (first run only)… ")
+    sys.stderr.flush()
+    t0 = time.perf_counter()
+    try:
+        compile_kernel(s.plant, s.controller, s.sim, batch=batch)
+    finally:
+        sys.stderr.write(f"{time.perf_counter() - t0:.1f} s\n")
+        sys.stderr.flush()
+
+
 def _quiet(quiet: bool) -> bool:
     return quiet or _flags().get("quiet", False)
 

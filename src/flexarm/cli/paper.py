@@ -9,6 +9,7 @@ import typer
 
 from ..scenarios import PAPER_RUNS as TABLE3_SCENARIOS
 from ._common import (
+    _compile_notice,
     _output,
     EXIT_SIM_FAILED,
     _Exit,
@@ -104,6 +105,7 @@ def table3(
         for lam, names in TABLE3_SCENARIOS.items():
             for key, name in zip(("with_do", "without_do"), names, strict=False):
                 s = load_scenario(name)
+                _compile_notice(s, verbose=verbose)  # once: the four share one kernel
                 r = run_scenario(s)
                 results[(lam, key)] = r
                 ours[(lam, key)] = scenario_metrics(s, r).to_dict()

@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from ._common import (
+    _compile_notice,
     _output,
     EXIT_SIM_FAILED,
     _Exit,
@@ -57,6 +58,7 @@ def run(
             _output(output, directory=not _is_netcdf(output))
         if csv is not None:
             _output(csv, directory=False)
+        _compile_notice(s, verbose=verbose, quiet=quiet)
         result = run_scenario(s)
         metrics = scenario_metrics(s, result)
         record = metrics.to_dict()

@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from ._common import (
+    _compile_notice,
     _output,
     EXIT_SIM_FAILED,
     _Exit,
@@ -41,6 +42,7 @@ def stability_(
         s = _load(scenario, set_)
         if output is not None:
             _output(output)
+        _compile_notice(s, verbose=verbose)
         report, traces, result = scenario_stability(s, t_start=t_start)
         record = report.to_dict()
         if as_json:

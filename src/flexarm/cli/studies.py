@@ -147,7 +147,7 @@ def _base(scenario: str, sets):
 
 def register(app: typer.Typer) -> None:
     """Add the ``study``, ``sweep`` and ``mc`` commands to ``app``."""
-    from ._common import _errors, _output
+    from ._common import _compile_notice, _errors, _output
 
     @app.command("study")
     def study(
@@ -175,6 +175,12 @@ def register(app: typer.Typer) -> None:
                                      f"{', '.join(PAPER_STUDIES)}")
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"study-{name}")
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                from ..io.scenario import load_scenario
+                from ..studies.paper import BASE_SCENARIO
+
+                _compile_notice(load_scenario(BASE_SCENARIO), verbose=verbose, quiet=quiet,
+                                batch=True)
             report = run_paper_study(name, workers=workers, scheduler=scheduler,
                                      progress=_progress(quiet, as_json), duration=duration,
                                      directory=directory)
@@ -221,6 +227,8 @@ def register(app: typer.Typer) -> None:
                               chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"sweep-{plan.key()[:10]}")
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet, f"sweep of {base.name} "
@@ -262,6 +270,8 @@ def register(app: typer.Typer) -> None:
                            chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"mc-{plan.key()[:10]}")
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet,

@@ -1,0 +1,54 @@
+"""Whether the compiled kernel a run needs is in numba's disk cache, and compiling it ahead.
+
+The first run of a (link model, controller) pair compiles its kernel — 30 to 60 s that
+look like a hang. :func:`kernel_cached` answers cheaply whether that is about to happen:
+numba writes an index file (``<module>.<function>-<line>.py<ver>.nbi``) beside each cached
+function, under flexarm's cache directory for the current sources
+(:mod:`flexarm._jit`), so the kernel is cached when the index of its entry function
+exists. :func:`compile_kernel` compiles it with a one-sample run of the same plant and
+controller (the same argument types, so the same machine code as the real run), for a
+caller that wants to time it (the CLI's "compiling …" line).
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def _kernel_entry(plant, controller, *, batch: bool):
+    """The numba dispatcher a run (or a lockstep batch) of ``plant`` + ``controller`` calls."""
+    from ..params import InitialState
+    from ..plant.model import initial_state, model_of, plant_vector
+    from ._codegen import lockstep_module, loop_module
+
+    p = plant_vector(plant)
+    nx = initial_state(p, InitialState()).shape[0]
+    step = type(controller).step_function
+    if batch:
+        return lockstep_module(model_of(p), nx, step).lockstep_batch
+    return loop_module(model_of(p), nx, step).closed_loop
+
+
+def kernel_cached(plant, controller, *, batch: bool = False) -> bool:
+    """True when the kernel of this pair is in the disk cache (or cannot be told: then no
+    compilation is announced); False when the next run compiles it."""
+    try:
+        entry = _kernel_entry(plant, controller, batch=batch)
+        if entry.signatures:  # already compiled in this process
+            return True
+        return os.path.exists(entry._cache._cache_file._index_path)
+    except Exception:  # numba internals moved, a Python controller, …
+        return True
+
+
+def compile_kernel(plant, controller, settings, *, batch: bool = False) -> None:
+    """Compile (or load) the kernel with a one-sample run of ``plant`` + ``controller``."""
+    one = settings.model_copy(update={"duration": settings.sample_time, "log_every": 1})
+    if batch:
+        from .batch import simulate_batch
+
+        simulate_batch([plant], controller, one)
+    else:
+        from .engine import simulate
+
+        simulate(plant, controller, one)
