@@ -32,12 +32,21 @@ def _bad_paths(tmp: Path) -> dict[str, tuple[Path, str]]:
     """(path, reason the message names) of each kind of bad output."""
     a_file = tmp / "taken.txt"
     a_file.write_text("not a directory\n")
-    out = {"existing file": (a_file, ""), "under a file": (a_file / "sub", "Not a directory")}
+    out = {"existing file": (a_file, ""),
+           "under a file": (a_file / "sub", "is a file, not a directory")}
     if os.geteuid() != 0:
         ro = tmp / "ro"
         ro.mkdir()
         ro.chmod(0o555)
         out["read-only"] = (ro / "sub", "Permission denied")
+    else:  # root writes into any mode 0o555 directory; sysfs refuses new files even to root
+        import tempfile
+
+        try:
+            with tempfile.NamedTemporaryFile(dir="/sys"):
+                pass
+        except OSError:
+            out["read-only"] = (Path("/sys/flexarm-out"), "")
     return out
 
 
@@ -46,7 +55,7 @@ def _bad_paths(tmp: Path) -> dict[str, tuple[Path, str]]:
 def test_bad_output_exits_2_with_one_line_naming_the_path(command, kind, tmp_path):
     paths = _bad_paths(tmp_path)
     if kind not in paths:
-        pytest.skip("running as root: a read-only directory is writable")
+        pytest.skip("running as root without a read-only place to write to")
     path, reason = paths[kind]
     if command == "run-nc" and kind == "existing file":
         path = path.parent / "taken.txt/x"  # the .nc file's parent is the existing file

@@ -73,17 +73,18 @@ def _errors(verbose: bool):
         raise typer.Exit(EXIT_SIM_FAILED) from None
 
 
-def _output(path: Path | None, *, directory: bool = True) -> Path | None:
+def _output(path: Path | None, *, directory: bool = True, create: bool = True) -> Path | None:
     """The one check of ``-o`` for every command, before any work: the directory (or the
-    file's parent) is created if needed and probed; a path that cannot be written (an
-    existing file where a directory is meant, read-only, under a file) exits 2 with one
-    line naming the path and the reason."""
+    file's parent) is created if needed (unless ``create=False``: a study makes its own,
+    once its input is known good) and probed; a path that cannot be written (an existing
+    file where a directory is meant, read-only, under a file) exits 2 with one line naming
+    the path and the reason."""
     if path is None:
         return None
     from ..io.results import OutputError, check_writable
 
     try:
-        return check_writable(path, directory=directory)
+        return check_writable(path, directory=directory, create=create)
     except OutputError as exc:
         raise _Exit(EXIT_BAD_INPUT, str(exc)) from None
 

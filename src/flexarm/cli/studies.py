@@ -174,7 +174,7 @@ def register(app: typer.Typer) -> None:
                 raise ParameterError(f"study = {name!r}: unknown study; valid studies are "
                                      f"{', '.join(PAPER_STUDIES)}")
             directory = _output(output if output is not None
-                                else Path("flexarm-out") / f"study-{name}")
+                                else Path("flexarm-out") / f"study-{name}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
                 from ..io.scenario import load_scenario
                 from ..studies.paper import BASE_SCENARIO
@@ -226,7 +226,7 @@ def register(app: typer.Typer) -> None:
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
                               chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
             directory = _output(output if output is not None
-                                else Path("flexarm-out") / f"sweep-{plan.key()[:10]}")
+                                else Path("flexarm-out") / f"sweep-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
                 _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
@@ -269,7 +269,7 @@ def register(app: typer.Typer) -> None:
             plan = mc_plan(base, list(dist), samples=samples, seed=seed,
                            chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
             directory = _output(output if output is not None
-                                else Path("flexarm-out") / f"mc-{plan.key()[:10]}")
+                                else Path("flexarm-out") / f"mc-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
                 _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,

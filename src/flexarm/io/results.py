@@ -118,11 +118,13 @@ def result_dataset(result, scenario, *, command: str | None = None):
 
 
 # --------------------------------------------------------------------------- writing
-def check_writable(path, *, directory: bool = False) -> Path:
+def check_writable(path, *, directory: bool = False, create: bool = True) -> Path:
     """Make sure ``path`` (a file, or a directory when ``directory``) can be written.
 
     Creates the directory (or the file's parent) if needed and probes it with a temporary
-    file. Raises :class:`OutputError` naming the path and the reason.
+    file; with ``create=False`` creates nothing and probes the nearest existing directory
+    above it instead (for a writer that makes the directory itself, later). Raises
+    :class:`OutputError` naming the path and the reason.
     """
     path = Path(path)
     target = path if directory else path.parent
@@ -130,8 +132,17 @@ def check_writable(path, *, directory: bool = False) -> Path:
         raise OutputError(f"output {str(path)!r} is a directory, expected a file name")
     if directory and path.exists() and not path.is_dir():
         raise OutputError(f"output {str(path)!r} is an existing file, expected a directory")
+    for above in (target, *target.parents):  # the first existing ancestor must be a directory
+        if above.exists():
+            if not above.is_dir():
+                raise OutputError(f"cannot write output {str(path)!r}: {str(above)!r} is a "
+                                  "file, not a directory")
+            if not create:
+                target = above
+            break
     try:
-        target.mkdir(parents=True, exist_ok=True)
+        if create:
+            target.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=target, prefix=".flexarm-probe-"):
             pass
     except OSError as exc:
