@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from ._common import EXIT_BAD_INPUT, _QUIET, _SET, _VERBOSE, _console, _errors, _Exit, _load
-from ._common import _output, _quiet
+from ._common import _compile_notice, _output, _quiet
 
 
 def tune_(
@@ -81,6 +81,7 @@ def tune_(
             else r.get("max_saturation"),
             max_force_error=max_force_error if max_force_error is not None
             else r.get("max_force_error"))
+        _compile_notice(s, verbose=verbose, quiet=quiet, batch=True)
         err = _console(stderr=True)
         if quiet:
             study = run_tune(problem, output, trials)
