@@ -75,13 +75,15 @@ def test_on_a_terminal_without_v(cold, monkeypatch, capsys):
     assert len(_lines(err.text)) == 1 and cold == [True]
 
 
-def test_sweep_announces_the_batch_kernel(cold):
+def test_sweep_announces_the_batch_kernel(cold, tmp_path):
     res = CliRunner().invoke(app, ["sweep", "paper-08", "--set", "sim.duration=5.0", "-g",
-                                   "plant.link.tip_mass=-5%,+5%", "-v", "-q", "--json"])
+                                   "plant.link.tip_mass=-5%,+5%", "-v", "-q", "--json",
+                                   "-o", str(tmp_path / "sweep")])
     assert res.exit_code == 0, res.output
     assert cold == []  # -q wins
     res = CliRunner().invoke(app, ["mc", "paper-08", "--set", "sim.duration=5.0", "-d",
-                                   "plant.link.tip_mass=rel(5%)", "-n", "2", "-v", "--json"])
+                                   "plant.link.tip_mass=rel(5%)", "-n", "2", "-v", "--json",
+                                   "-o", str(tmp_path / "mc")])
     assert res.exit_code == 0, res.output
     assert cold == [True] and len(_lines(res.stderr)) == 1
 

@@ -153,7 +153,9 @@ def _format_errors(errors: list[dict], deg_paths: dict) -> list[str]:
             key, value = deg_paths[loc]
             user_loc = (*loc[:-1], key)
             scale = DEG_PER_RAD
-        where = ".".join(user_loc) if user_loc else "scenario"
+        # a key with a line break or other control character is shown quoted (one line)
+        where = ".".join(p if p.isprintable() else repr(p) for p in user_loc) if user_loc \
+            else "scenario"
         info, _ = _field_at(tagged)
         if kind == "extra_forbidden":
             hint = ""
