@@ -12,6 +12,9 @@ Decisions where the paper is silent (all named here, tested in tests/analysis):
 * Both windows are **inclusive** at both ends, as the sums of eq. (54) are written
   (``t=0`` to ``t_c``): with T = 1 ms, t_c = 3 s the position sum has 3001 terms.
   Sample times are compared with a tolerance of 10⁻⁶·T, so t_k = 3000·T counts as t_c.
+* ``t_c = "contact"`` (``metrics.t_c`` in a scenario): the position window ends at the
+  first contact event instead (the whole run when there is none), and the force window
+  starts at t_p or at that contact, whichever is later (at t_p when there is none).
 * Every sum is normalised by t_f (not by the window length), as printed.
 * θd is the controller's logged internal ``theta_d`` when present, otherwise the
   controller's ``trajectory`` evaluated at t_k. θt is the **true** tip angle of the
@@ -118,7 +121,7 @@ def _desired_angle(result) -> np.ndarray:
     return evaluate(spec, result.t)[0]
 
 
-def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | None = None,
+def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: float | None = None,
                   desired_force: float | None = None) -> PaperMetrics:
     """Eqs. (54)–(55) and companion numbers of one :class:`~flexarm.sim.result.SimulationResult`.
 
@@ -126,8 +129,9 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
     ----------
     result : SimulationResult
         A closed-loop run (any status).
-    t_c : float
-        End of the position window of e_p (the paper's collision time) [s].
+    t_c : float or "contact"
+        End of the position window of e_p (the paper's collision time) [s]; ``"contact"``:
+        the first contact event (see the module docstring).
     t_p : float
         Start of the force window of e_f, t_p ∈ (t_c, t_f) [s].
     t_f : float, optional
@@ -144,12 +148,16 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
         float(t[1] - t[0]) if t.size > 1 else float("nan"))
     if t_f is None:
         t_f = float(settings.duration) if settings is not None else float(t[-1])
-    for name, value in (("t_c", t_c), ("t_p", t_p), ("t_f", t_f)):
+    from ..sim import _online_metrics as om
+
+    follow = t_c == om.T_C_CONTACT
+    for name, value in ((("t_p", t_p), ("t_f", t_f)) if follow
+                        else (("t_c", t_c), ("t_p", t_p), ("t_f", t_f))):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ParameterError(f"paper_metrics: {name} = {value!r} must be a finite number ≥ 0")
     if not t_f > 0:
         raise ParameterError(f"paper_metrics: t_f = {t_f!r} must be > 0")
-    if not t_c <= t_p <= t_f:
+    if not (t_p <= t_f if follow else t_c <= t_p <= t_f):
         raise ParameterError(f"paper_metrics: need t_c ≤ t_p ≤ t_f, got t_c = {t_c!r}, "
                              f"t_p = {t_p!r}, t_f = {t_f!r}")
     if desired_force is None:
@@ -159,7 +167,6 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
                                  f"({type(result.controller).__name__}) has none")
     F_d = float(desired_force)
 
-    from ..sim import _online_metrics as om
     from ..sim.engine import event_arrays
 
     if not math.isfinite(T):
@@ -169,7 +176,7 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
     plant = getattr(result, "plant", None)
     u = np.asarray(result["applied_voltage"], dtype=float)
     mc = np.zeros(om.NMC)
-    mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = t_c, t_p, t_f, F_d
+    mc[om.M_TC], mc[om.M_TP], mc[om.M_TF], mc[om.M_FD] = om.t_c_slot(t_c), t_p, t_f, F_d
     mc[om.M_TLAST] = t_f - om.FORCE_WINDOW_S
     mc[om.M_LAM] = plant.environment.contact_ratio if plant is not None else float("nan")
     mc[om.M_USAT] = (plant.motor.saturation_voltage if plant is not None
@@ -178,6 +185,8 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
         lam_hat = np.asarray(result["lambda_hat"], dtype=float)
     except KeyError:
         lam_hat = np.full(t.size, np.nan)
+    if getattr(settings, "log_every", 1) > 1:  # decimated: the kernel's sums, every sample
+        return _from_kernel(result, mc, T)
     ev_t, ev_code = event_arrays(result.events)
     ma = np.zeros(om.NMA)
     om.metrics_from_trace(ma, mc, T, t, theta_d, np.asarray(result["tip_angle"], dtype=float),
@@ -185,3 +194,26 @@ def paper_metrics(result, *, t_c: float = 3.0, t_p: float = 4.5, t_f: float | No
                           np.asarray(result["command_voltage"], dtype=float), u, lam_hat,
                           ev_t, ev_code)
     return PaperMetrics(**om.metrics_from_accumulator(ma, mc, T), status=str(result.status))
+
+
+def _from_kernel(result, mc: np.ndarray, T: float) -> PaperMetrics:
+    """The metrics of a run whose trace keeps every k-th sample (``sim.log_every`` = k > 1):
+    the kernel accumulated them over every sample, with its windows; other windows would
+    need the samples the trace dropped, so they are refused."""
+    from ..sim import _online_metrics as om
+
+    ma = getattr(result, "kernel_metrics", None)
+    used = getattr(result, "kernel_metric_config", None)
+    slots = [om.M_TC, om.M_TP, om.M_TF, om.M_FD, om.M_TLAST]
+    if ma is None or used is None or not np.array_equal(
+            np.asarray(used)[slots], mc[slots], equal_nan=True):
+        def text(v):
+            return "contact" if v is not None and math.isnan(v[om.M_TC]) else (
+                "?" if v is None else f"{v[om.M_TC]:g}")
+        raise ParameterError(
+            f"paper_metrics: the trace keeps every {result.log_every}-th sample "
+            f"(sim.log_every = {result.log_every}), so its metrics are the kernel's, "
+            f"accumulated with t_c = {text(used)}, t_p, t_f, F_d of the run; these windows "
+            f"(t_c = {text(mc)}) need sim.log_every = 1")
+    return PaperMetrics(**om.metrics_from_accumulator(np.asarray(ma), np.asarray(used), T),
+                        status=str(result.status))

@@ -73,6 +73,47 @@ def _errors(verbose: bool):
         raise typer.Exit(EXIT_SIM_FAILED) from None
 
 
+def _output(path: Path | None, *, directory: bool = True, create: bool = True) -> Path | None:
+    """The one check of ``-o`` for every command, before any work: the directory (or the
+    file's parent) is created if needed (unless ``create=False``: a study makes its own,
+    once its input is known good) and probed; a path that cannot be written (an existing
+    file where a directory is meant, read-only, under a file) exits 2 with one line naming
+    the path and the reason."""
+    if path is None:
+        return None
+    from ..io.results import OutputError, check_writable
+
+    try:
+        return check_writable(path, directory=directory, create=create)
+    except OutputError as exc:
+        raise _Exit(EXIT_BAD_INPUT, str(exc)) from None
+
+
+def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,
+                    batch: bool = False) -> None:
+    """When the kernel scenario ``s`` needs is not in numba's cache yet, compile it now and
+    say so on one stderr line with the time it took (``compiling the simulation kernel
+    (first run only)… 31.2 s``): only on a terminal, or always with ``-v``; never on
+    stdout (``--json`` stays one object), never with ``-q``."""
+    import sys
+    import time
+
+    if _quiet(quiet) or not (verbose or _flags().get("verbose", False) or sys.stderr.isatty()):
+        return
+    from ..sim.compile_cache import compile_kernel, kernel_cached
+
+    if kernel_cached(s.plant, s.controller, batch=batch):
+        return
+    sys.stderr.write("compiling the simulation kernel (first run only)… ")
+    sys.stderr.flush()
+    t0 = time.perf_counter()
+    try:
+        compile_kernel(s.plant, s.controller, s.sim, batch=batch)
+    finally:
+        sys.stderr.write(f"{time.perf_counter() - t0:.1f} s\n")
+        sys.stderr.flush()
+
+
 def _quiet(quiet: bool) -> bool:
     return quiet or _flags().get("quiet", False)
 

@@ -9,6 +9,8 @@ import typer
 
 from ..scenarios import PAPER_RUNS as TABLE3_SCENARIOS
 from ._common import (
+    _compile_notice,
+    _output,
     EXIT_SIM_FAILED,
     _Exit,
     _QUIET,
@@ -40,10 +42,9 @@ def report_(
 ):
     """Run every paper scenario and study; write the reproduction report (HTML + Markdown)."""
     with _errors(verbose):
-        from ..io.results import check_writable
         from ..report import build_report, write_html, write_markdown
 
-        check_writable(output, directory=True)
+        _output(output)
         console = _console(stderr=True)
         show = not _quiet(quiet) and console.is_terminal
         if show:
@@ -94,17 +95,17 @@ def table3(
     with _errors(verbose):
         from .. import __version__
         from ..analysis.metrics import TABLE_III
-        from ..io.results import check_writable
         from ..io.scenario import load_scenario, run_scenario, scenario_metrics
 
         if output is not None:
-            check_writable(output, directory=True)
+            _output(output)
         ours: dict = {}
         results: dict = {}
         failed = []
         for lam, names in TABLE3_SCENARIOS.items():
             for key, name in zip(("with_do", "without_do"), names, strict=False):
                 s = load_scenario(name)
+                _compile_notice(s, verbose=verbose)  # once: the four share one kernel
                 r = run_scenario(s)
                 results[(lam, key)] = r
                 ours[(lam, key)] = scenario_metrics(s, r).to_dict()

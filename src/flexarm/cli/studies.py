@@ -147,7 +147,7 @@ def _base(scenario: str, sets):
 
 def register(app: typer.Typer) -> None:
     """Add the ``study``, ``sweep`` and ``mc`` commands to ``app``."""
-    from ._common import _errors
+    from ._common import _compile_notice, _errors, _output
 
     @app.command("study")
     def study(
@@ -180,14 +180,21 @@ def register(app: typer.Typer) -> None:
                                      f"{', '.join(PAPER_STUDIES)}")
             sets = list(set_ or ())
             if output is not None:
-                directory = output
+                default = output
             elif sets or scenario is not None:  # another design: its own default directory
                 import hashlib
 
                 tag = hashlib.sha256(json.dumps([scenario, sets]).encode()).hexdigest()[:10]
-                directory = Path("flexarm-out") / f"study-{name}-{tag}"
+                default = Path("flexarm-out") / f"study-{name}-{tag}"
             else:
-                directory = Path("flexarm-out") / f"study-{name}"
+                default = Path("flexarm-out") / f"study-{name}"
+            directory = _output(default, create=False)
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                from ..io.scenario import load_scenario
+                from ..studies.paper import BASE_SCENARIO
+
+                _compile_notice(load_scenario(scenario or BASE_SCENARIO), verbose=verbose,
+                                quiet=quiet, batch=True)
             report = run_paper_study(name, workers=workers, scheduler=scheduler,
                                      progress=_progress(quiet, as_json), duration=duration,
                                      directory=directory, sets=sets, scenario=scenario)
@@ -232,8 +239,10 @@ def register(app: typer.Typer) -> None:
             base = _base(scenario, set_)
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
                               chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
-            directory = output if output is not None else \
-                Path("flexarm-out") / f"sweep-{plan.key()[:10]}"
+            directory = _output(output if output is not None
+                                else Path("flexarm-out") / f"sweep-{plan.key()[:10]}", create=False)
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet, f"sweep of {base.name} "
@@ -273,8 +282,10 @@ def register(app: typer.Typer) -> None:
                 return
             plan = mc_plan(base, list(dist), samples=samples, seed=seed,
                            chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
-            directory = output if output is not None else \
-                Path("flexarm-out") / f"mc-{plan.key()[:10]}"
+            directory = _output(output if output is not None
+                                else Path("flexarm-out") / f"mc-{plan.key()[:10]}", create=False)
+            if scheduler is None:  # compiled here (on Dask: in the workers)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet,

@@ -8,7 +8,7 @@ import re
 import typing
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .._validation import Frozen
 from ..control.apidsmc import APIDSMC
@@ -16,7 +16,9 @@ from ..control.registry import controller_class, name_of
 from ..errors import ParameterError
 from ..params import (
     DEG_PER_RAD,
+    InitialState,
     PlantParams,
+    SensorParams,
     SimSettings,
 )
 from .design import mismatch
@@ -32,11 +34,25 @@ _ANGLE_UNIT = re.compile(r"\[rad(/s²?)?\]")
 class MetricWindows(Frozen):
     """Windows of the paper's criteria, eq. (54)."""
 
-    t_c: float = Field(3.0, ge=0, description="end of the position window of e_p [s]")
+    t_c: float | Literal["contact"] = Field(
+        3.0, description="end of the position window of e_p [s], or \"contact\": the first "
+        "contact (the force window then starts at t_p or at the contact, whichever is later)")
     t_p: float = Field(4.5, ge=0, description="start of the force window of e_f [s]")
+
+    @field_validator("t_c", mode="before")
+    @classmethod
+    def _time_or_contact(cls, value):
+        if value == "contact":
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value) or value < 0:
+            raise ValueError('expected a time ≥ 0 [s] or "contact" (the first contact)')
+        return float(value)
 
     @model_validator(mode="after")
     def _ordered(self):
+        if self.t_c == "contact":
+            return self
         if not self.t_p > self.t_c:
             raise ValueError(f"t_p = {self.t_p!r} must be > t_c = {self.t_c!r} "
                              "(the paper's t_p ∈ (t_c, t_f))")
@@ -57,6 +73,10 @@ class Scenario(Frozen):
                             "+ DO); [controller] kind names it (flexarm.control.registry)")
     sim: SimSettings = Field(default_factory=SimSettings, description="sampling and integration")
     metrics: MetricWindows = Field(default_factory=MetricWindows, description="eq. (54) windows")
+    sensors: SensorParams = Field(default_factory=SensorParams, description="what the "
+                                  "controller measures (default ideal, as in the paper)")
+    initial: InitialState = Field(default_factory=InitialState, description="the plant's "
+                                  "initial state (default at rest at zero)")
 
     @model_validator(mode="after")
     def _windows_inside_run(self):
@@ -79,7 +99,8 @@ class Scenario(Frozen):
 #: top-level tables of a scenario file and the parameter class each one fills
 _SECTIONS: dict[str, type[BaseModel]] = {
     "plant": PlantParams, "nominal": PlantParams, "controller": APIDSMC,
-    "sim": SimSettings, "metrics": MetricWindows,
+    "sim": SimSettings, "metrics": MetricWindows, "sensors": SensorParams,
+    "initial": InitialState,
 }
 
 _TOP_SCALARS = ("name", "description", "preset")
@@ -235,6 +256,8 @@ def _scenario_table(s: Scenario) -> dict:
     d["controller"] = _controller_table(s.controller)
     d["sim"] = _model_table(s.sim)
     d["metrics"] = _model_table(s.metrics)
+    d["sensors"] = _model_table(s.sensors)
+    d["initial"] = _model_table(s.initial)
     return d
 
 def _plain(table):
