@@ -25,6 +25,8 @@ COMMANDS = {
     "compare": ["compare", "paper-08", "-c", "apidsmc", "-o", "{out}"],
     "stability": ["stability", "paper-08", "-o", "{out}"],
     "table3": ["table3", "-o", "{out}"],
+    # -o is checked before the file is read, so the input need not exist here
+    "plot": ["plot", "missing.nc", "-o", "{out}"],
 }
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ._common import _VERBOSE, _errors, _quiet
+from ._common import _VERBOSE, _errors, _output, _quiet
 
 _QUIET = typer.Option(False, "--quiet", "-q", help="Do not list the files written.")
 
@@ -27,12 +27,11 @@ def plot_(
     """Draw a saved run (Figs. 7–9) or a study: sweep heatmap or line, Monte Carlo histograms
     and empirical CDFs, the paper figure of a study with traces; failed runs marked."""
     with _errors(verbose):
-        from ..io.results import check_writable
         from ..plots import save_figures
         from ..saved_figures import figures_of
 
+        _output(output, create=False)  # the one -o check, before any work
         figures = figures_of(file, metric)
-        check_writable(output, directory=True)
         paths = save_figures(figures, output, dpi=dpi)
         if not _quiet(quiet):
             for p in paths:
