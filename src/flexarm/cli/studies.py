@@ -162,7 +162,7 @@ def register(app: typer.Typer) -> None:
         scenario: str | None = typer.Option(None, "--scenario", metavar="SCENARIO",
                                             help="The design the study starts from: a "
                                                  "shipped name or a .toml (e.g. a tuned "
-                                                 "best.toml) [default paper-08]."),
+                                                 "best.toml) \\[default paper-08]."),
         set_: list[str] | None = _SET,
         quiet: bool = _QUIET,
         as_json: bool = _JSON,
