@@ -127,3 +127,45 @@ def test_simulate_batch_kernels_agree_and_options_are_checked(paper08):
         simulate_batch(plants, paper08.controller, SIM, kernel="fast")
     with pytest.raises(ParameterError, match="lanes = 0"):
         simulate_batch(plants, paper08.controller, SIM, kernel="lockstep", lanes=0)
+
+
+def test_failed_lanes_are_masked_while_the_others_finish():
+    """The `failed` path: with one event allowed per sample, a stiff PD at T = 20 ms makes
+    most variants' plants switch twice within one sample (contact then stop) at different
+    times — those lanes fail (their sub-step's located path returns rc) and are masked for
+    the rest of the block while the others, in the same blocks, run on and complete; every
+    number equal to the reference kernel's."""
+    pd = PDController(kp=2000.0, kd=200.0,
+                      trajectory=RampTrajectory(end=math.radians(30.0), t_end=0.6))
+    st = SimSettings(duration=1.08, sample_time=0.02, max_events_per_tick=1)
+    base = plant_preset("paper", contact_ratio=0.8)
+    plants = [_perturbed(base, f, 1.0, 1.0) for f in np.linspace(0.8, 1.2, 9)]
+    prep = prepare_batch(plants, pd, st)
+    _, INFO, _ = _assert_same(prep, lanes_list=(3, 8))
+    assert set(INFO[:, I_STATUS]) == {0, 2}  # completed and failed, in the same blocks
+    failed = INFO[:, I_STATUS] == 2
+    assert len(set(INFO[failed, I_TICK])) > 1  # failed at different samples
+    res = run_prepared(prep, kernel="lockstep", lanes=3)
+    ref = run_prepared(prep, kernel="reference")
+    assert list(res.status) == list(ref.status)
+    np.testing.assert_array_equal(res.failure_time, ref.failure_time)
+
+
+def test_chattering_fictitious_arm_fails_its_lane_alone(paper08):
+    """The controller's lane form: a fictitious arm past its switch limit (none allowed
+    here, so its first contact fails it) in a lane's lockstep sub-step marks that lane's
+    inner advance failed; the lane's controller returns NaN and the run diverges at that
+    sample, as the reference step's own advance_c says, each lane at its own sample,
+    equal to the reference bit for bit."""
+    from strict_arm_controller import StrictArmAPIDSMC  # tests/sim, on the path
+
+    from flexarm.control.base import lane_form
+
+    ctrl = StrictArmAPIDSMC(**paper08.controller.model_dump())
+    assert lane_form(type(ctrl).step_function) is not None
+    nominal = paper08.plant
+    plants = [_perturbed(nominal, f, 1.0, 1.0) for f in (0.95, 1.0, 1.05)]
+    prep = prepare_batch(plants, [ctrl] * 3, SIM)
+    _, INFO, _ = _assert_same(prep, lanes_list=(2, 3))
+    assert set(INFO[:, I_STATUS]) == {1}  # diverged: the chattering arm's NaN
+    assert np.all((INFO[:, I_TICK] > 2000) & (INFO[:, I_TICK] < SIM.n_ticks))  # at contact

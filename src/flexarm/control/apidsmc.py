@@ -26,6 +26,9 @@ from pydantic import Field, model_validator
 from .._jit import njit
 from ..estimation.fictitious_arm import (
     F_CONTACT,
+    F_NEV,
+    F_S,
+    FICT_MAX_SWITCHES,
     F_DTHT,
     F_THC,
     F_THT,
@@ -34,6 +37,8 @@ from ..estimation.fictitious_arm import (
     fict_consts,
     fict_matrix_inverse,
     fict_outputs,
+    fict_start,
+    fict_store,
     fict_substeps,
     update_contact_ratio,
 )
@@ -55,7 +60,8 @@ from ..plant.layout import (
     Y_THM,
 )
 from ..plant.lumped import plant_array
-from .base import CompiledController, Internal
+from ..sim import _advance as lumped_advance
+from .base import CompiledController, Internal, LaneForm
 from .impedance import (
     check_target_stiffness,
     impedance_accel,
@@ -118,14 +124,10 @@ def _sat(v):
 
 
 @njit(cache=True, inline="always")
-def block3_estimation(k, thm, gl_meas, T, pn, cp, cs):
-    """Block III: the fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24).
-
-    Its state: the fictitious-arm slice ``cs[S_F:S_F + NF]``, λ̂ (S_LAM), θm(t_{k−1})
-    (S_THM_PREV) and the cache at one λ̂ (S_W…). Returns (ok, λ̂, θ̇c^f, F̂e, Γ_l^f); ok is
-    False when the fictitious arm chatters (more switches in a sample than allowed).
-    """
-    f = cs[S_F:S_F + NF]
+def block3_begin(T, pn, cs):
+    """Block III before its fictitious arm moves: the cache at the current λ̂ (M⁻¹ of eq.
+    13 and the sub-step count, recomputed when λ̂ moved). Returns (C3, nsub): the lumped
+    model's interval constants of the fictitious arm and its sub-steps for this sample."""
     lam = cs[S_LAM]
     if cs[S_C_LAM] != lam:  # λ̂ moved: M⁻¹ and the sub-step count at the new λ̂
         i11, i12, i21, i22 = fict_matrix_inverse(pn, lam)
@@ -136,15 +138,36 @@ def block3_estimation(k, thm, gl_meas, T, pn, cp, cs):
         cs[S_C_NSUB] = fict_substeps(pn, lam, T, (i11, i12, i21, i22))
         cs[S_C_LAM] = lam
     mi = (cs[S_C_MI], cs[S_C_MI + 1], cs[S_C_MI + 2], cs[S_C_MI + 3])
-    C3 = fict_consts(pn, lam, mi)
-    if k > 0 and fict_advance(f, cs[S_THM_PREV], thm, T, C3, int(cs[S_C_NSUB])) < 0:
-        return False, lam, 0.0, 0.0, 0.0
+    return fict_consts(pn, lam, mi), int(cs[S_C_NSUB])
+
+
+@njit(cache=True, inline="always")
+def block3_end(k, thm, gl_meas, T, pn, cp, cs, C3):
+    """Block III after its fictitious arm moved over [t_{k−1}, t_k]: its outputs, then eq.
+    (24). Returns (λ̂, θ̇c^f, F̂e, Γ_l^f)."""
+    f = cs[S_F:S_F + NF]
+    lam = cs[S_LAM]
     dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
     ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, C3)
     if f[F_CONTACT] > 0.5:
         lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, gl_meas, cp[C_LMIN], cp[C_LMAX])
         cs[S_LAM] = lam
     cs[S_THM_PREV] = thm
+    return lam, dthc_f, fe_f, gl_f
+
+
+@njit(cache=True, inline="always")
+def block3_estimation(k, thm, gl_meas, T, pn, cp, cs):
+    """Block III: the fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24).
+
+    Its state: the fictitious-arm slice ``cs[S_F:S_F + NF]``, λ̂ (S_LAM), θm(t_{k−1})
+    (S_THM_PREV) and the cache at one λ̂ (S_W…). Returns (ok, λ̂, θ̇c^f, F̂e, Γ_l^f); ok is
+    False when the fictitious arm chatters (more switches in a sample than allowed).
+    """
+    C3, nsub = block3_begin(T, pn, cs)
+    if k > 0 and fict_advance(cs[S_F:S_F + NF], cs[S_THM_PREV], thm, T, C3, nsub) < 0:
+        return False, cs[S_LAM], 0.0, 0.0, 0.0
+    lam, dthc_f, fe_f, gl_f = block3_end(k, thm, gl_meas, T, pn, cp, cs, C3)
     return True, lam, dthc_f, fe_f, gl_f
 
 
@@ -227,18 +250,13 @@ def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
     return u, e, E, sigma, u_pid, u_s, u_n, e_hat
 
 
-@njit(cache=True)
-def apidsmc_step(k, t, y, cp, cs, out):
-    """One sample of Blocks III → II → IV (+ observer); returns the commanded voltage.
-
-    Each block is its own compiled piece with its own state slots (above): a controller
-    that keeps some blocks and replaces others composes them the same way.
-    """
-    T = cp[C_T]
-    pn = cp[:NP]
-    thm = y[Y_THM]
-    f = cs[S_F:S_F + NF]
-    if cs[S_STARTED] == 0.0:  # the fictitious arm starts at rest on the measured motor angle
+@njit(cache=True, inline="always")
+def step_start(y, cp, cs):
+    """The first sample: the fictitious arm starts at rest on the measured motor angle,
+    the gains and λ̂ at their initial values."""
+    if cs[S_STARTED] == 0.0:
+        thm = y[Y_THM]
+        f = cs[S_F:S_F + NF]
         cs[S_STARTED] = 1.0
         cs[S_THM_PREV] = thm
         f[F_THT] = thm
@@ -248,9 +266,17 @@ def apidsmc_step(k, t, y, cp, cs, out):
         cs[S_KI] = cp[C_KI0]
         cs[S_KD] = cp[C_KD0]
         cs[S_LAM] = cp[C_LAM0]
-    ok, lam, dthc_f, fe_f, gl_f = block3_estimation(k, thm, y[Y_GL], T, pn, cp, cs)
-    if not ok:
-        return np.nan  # the fictitious arm chatters: fail the run (status diverged)
+
+
+@njit(cache=True, inline="always")
+def step_after_arm(k, t, y, cp, cs, out, C3):
+    """The sample once Block III's fictitious arm has moved: the rest of Block III, then
+    Blocks II → IV (+ observer); returns the commanded voltage."""
+    T = cp[C_T]
+    pn = cp[:NP]
+    thm = y[Y_THM]
+    f = cs[S_F:S_F + NF]
+    lam, dthc_f, fe_f, gl_f = block3_end(k, thm, y[Y_GL], T, pn, cp, cs, C3)
     force = fe_f if cp[C_FMODE] == F_ESTIMATE else y[Y_FE]
     thd, thr, dthr, ddthr, kp = block2_impedance(t, force, lam, pn, cp, cs)
     if cp[C_YMODE] == Y_MOTOR:
@@ -267,6 +293,60 @@ def apidsmc_step(k, t, y, cp, cs, out):
     write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
                     force, kp, f, gl_f)
     return u
+
+
+@njit(cache=True)
+def apidsmc_step(k, t, y, cp, cs, out):
+    """One sample of Blocks III → II → IV (+ observer); returns the commanded voltage.
+
+    Each block is its own compiled piece with its own state slots (above): a controller
+    that keeps some blocks and replaces others composes them the same way.
+    """
+    step_start(y, cp, cs)
+    T = cp[C_T]
+    C3, nsub = block3_begin(T, cp[:NP], cs)
+    if k > 0 and fict_advance(cs[S_F:S_F + NF], cs[S_THM_PREV], y[Y_THM], T, C3, nsub) < 0:
+        return np.nan  # the fictitious arm chatters: fail the run (status diverged)
+    return step_after_arm(k, t, y, cp, cs, out, C3)
+
+
+# ---- the lane form of apidsmc_step (control.base.LaneForm): the same pieces, with the
+# fictitious arm's advance taken by the lockstep batch's lanes
+@njit(cache=True, inline="always")
+def lanes_begin(k, t, y, cp, cs):
+    """:func:`apidsmc_step` up to the fictitious arm's advance: (go, x, contact, slip, C,
+    nsub, dt) of the lumped model to advance over [0, dt] (go: k > 0)."""
+    step_start(y, cp, cs)
+    T = cp[C_T]
+    C3, nsub = block3_begin(T, cp[:NP], cs)
+    f = cs[S_F:S_F + NF]
+    if k > 0:
+        x, contact, n_ev = fict_start(f, cs[S_THM_PREV], y[Y_THM], T)
+    else:  # not advanced at the first sample
+        x = (f[0], f[1], f[F_THT], f[F_DTHT], f[F_THC], f[F_S])
+        contact = 0
+    return k > 0, x, contact, 1, C3, nsub, T
+
+
+@njit(cache=True, inline="always")
+def lanes_events(cs):
+    """The fictitious arm's switch counters (zeroed by :func:`lanes_begin`)."""
+    return cs[S_F + F_NEV:S_F + F_NEV + 2]
+
+
+@njit(cache=True, inline="always")
+def lanes_end(k, t, y, cp, cs, out, x, contact, slip, C3, failed):
+    """:func:`apidsmc_step` from the fictitious arm's advance on (its state x, contact;
+    ``failed``: it chattered)."""
+    if k > 0:
+        fict_store(cs[S_F:S_F + NF], x, contact)
+    if failed:
+        return np.nan
+    return step_after_arm(k, t, y, cp, cs, out, C3)
+
+
+apidsmc_step_lanes = LaneForm(advance=lumped_advance, begin=lanes_begin, events=lanes_events,
+                              end=lanes_end, max_events=FICT_MAX_SWITCHES)
 
 
 @njit(cache=True, inline="always")

@@ -40,6 +40,42 @@ class Internal(NamedTuple):
     long_name: str = ""
 
 
+class LaneForm(NamedTuple):
+    """The optional lane form of a compiled step, for the lockstep batch
+    (:mod:`flexarm.sim._lockstep`): the step as two halves around the advance of an inner
+    link model (Block III's fictitious arm), which the batch then takes for all its lanes
+    together with the same sub-step machinery as the plant's.
+
+    A step module declares it as ``<step name>_lanes = LaneForm(...)`` next to the step
+    (found by :func:`lane_form`); it must compute what the step computes, bit for bit, and
+    is best written, as :mod:`flexarm.control.apidsmc` does, from the very pieces the step
+    is composed of. A step without one runs whole, lane by lane.
+
+    * ``advance``: the :mod:`flexarm.sim._advance` instance of the inner link model;
+    * ``begin(k, t, y, cp, cs) -> (go, x, contact, slip, C, nsub, dt)``: the step up to the
+      inner advance: the inner model's state tuple, mode and interval constants, to be
+      advanced over [0, dt] in ``nsub`` RK4 sub-steps when ``go``;
+    * ``events(cs) -> n_ev``: the inner advance's event counters (a view of cs);
+    * ``end(k, t, y, cp, cs, out, x, contact, slip, C, failed) -> u``: the rest of the
+      step from the advanced inner state (``failed``: more than ``max_events`` events).
+    """
+
+    advance: object
+    begin: object
+    events: object
+    end: object
+    max_events: int
+
+
+def lane_form(step) -> LaneForm | None:
+    """The :class:`LaneForm` the module of compiled step ``step`` declares for it, or None."""
+    import sys
+
+    py_func = getattr(step, "py_func", step)
+    form = getattr(sys.modules.get(py_func.__module__), f"{py_func.__name__}_lanes", None)
+    return form if isinstance(form, LaneForm) else None
+
+
 class CompiledController:
     """Mixin for controllers with a compiled step.
 

@@ -57,24 +57,40 @@ def fict_substeps(pn, lam, T, mi):
     return min(max(n, 1), FICT_MAX_SUBSTEPS)
 
 
-@njit(cache=True)
-def fict_advance(f, thm0, thm1, T, C, nsub):
-    """Advance the fictitious arm over one sample, θm going linearly thm0 → thm1.
-
-    Returns the number of mode switches, or −1 past :data:`FICT_MAX_SWITCHES` (the
-    arm chatters; the caller fails).
-    """
+@njit(cache=True, inline="always")
+def fict_start(f, thm0, thm1, T):
+    """The fictitious arm as the lumped model's (state, contact) at the start of a sample,
+    its motor driven at the constant rate (thm1 − thm0)/T from thm0; its switch counters
+    zeroed. Returns (x, contact, n_ev) — n_ev the counters' slots of f."""
     x = (thm0, (thm1 - thm0) / T, f[F_THT], f[F_DTHT], f[F_THC], f[F_S])
     contact = 1 if f[F_CONTACT] > 0.5 else 0
     n_ev = f[F_NEV:F_NEV + 2]
     n_ev[0] = 0.0
     n_ev[1] = 0.0
-    none = f[0:0]  # no event log: the switches are only counted
-    x, contact, slip, aux, rc = advance_c(x, contact, 1, C, 0.0, T, nsub, none, none, none,
-                                          n_ev, FICT_MAX_SWITCHES)
+    return x, contact, n_ev
+
+
+@njit(cache=True, inline="always")
+def fict_store(f, x, contact):
+    """The lumped model's (state, contact) back into the fictitious arm's slots of f."""
     for i in range(6):
         f[i] = x[i]
     f[F_CONTACT] = 1.0 if contact else 0.0
+
+
+@njit(cache=True)
+def fict_advance(f, thm0, thm1, T, C, nsub):
+    """Advance the fictitious arm over one sample, θm going linearly thm0 → thm1.
+
+    Returns the number of mode switches, or −1 past :data:`FICT_MAX_SWITCHES` (the
+    arm chatters; the caller fails). The lockstep batch takes the same advance through
+    its lanes (:func:`fict_start`, the plant's sub-step machinery, :func:`fict_store`).
+    """
+    x, contact, n_ev = fict_start(f, thm0, thm1, T)
+    none = f[0:0]  # no event log: the switches are only counted
+    x, contact, slip, aux, rc = advance_c(x, contact, 1, C, 0.0, T, nsub, none, none, none,
+                                          n_ev, FICT_MAX_SWITCHES)
+    fict_store(f, x, contact)
     return -1 if rc else int(n_ev[1])
 
 

@@ -13,11 +13,13 @@ the state at the event is the integrator's own state there, not an interpolation
 
 from __future__ import annotations
 
+from numba.extending import overload
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from .._jit import njit
 from .._tuples import axpy, into_array, rk4_sum
 from ..plant.layout import MODE_CONTACT, MODE_SLIP
+from ._lanes import float_count, lane_get, lane_put, lane_select
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from ..plant import lumped as model
@@ -163,6 +165,104 @@ def advance_c(x, contact, slip, C, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_
         if rc:
             break
     return x, contact, slip, aux, rc
+
+
+# ------------------------------------------------ lanes (the lockstep batch, _lockstep.py)
+#: lanes per block: the stride of a block's buffer, a compile-time constant (a block may
+#: use fewer lanes)
+LANES = 8
+# rows of a block's buffer B (slot r of lane l at B[r·LANES + l], :mod:`flexarm.sim._lanes`):
+# the state, the mode (as floats), the run flag of the interval (1 running, 0 not, −1
+# failed in it), the lane's sub-step count and length, the event flag of a sub-step, the
+# held input, then the interval constants when they are all floats
+R_X = 0
+R_CONTACT = NX
+R_SLIP = NX + 1
+R_RUN = NX + 2
+R_NS = NX + 3
+R_H = NX + 4
+R_FLAG = NX + 5
+R_UA = NX + 6
+R_C = NX + 7
+
+
+def lane_consts(B, l, proto, P, i, u):  # pragma: no cover - replaced in compiled code
+    """Lane l's interval constants: its column of B when the model's constants are all
+    floats, else rebuilt by the model's ``consts`` hook from its plant vector P[i] and held
+    input u (a model whose constants carry arrays)."""
+    raise NotImplementedError("lane_consts is for compiled code")
+
+
+@overload(lane_consts, inline="always")
+def _ov_lane_consts(B, l, proto, P, i, u):
+    if float_count(proto) is not None:
+        def impl(B, l, proto, P, i, u):
+            return lane_get(B, LANES, R_C, l, proto)
+    else:
+        def impl(B, l, proto, P, i, u):
+            return model.consts(P[i], u)
+    return impl
+
+
+@njit(cache=True, inline="always")
+def fires(g0, g1):
+    """Whether any event fires over a step with event functions g0 at its start and g1 at
+    its end: the firing rule of :func:`advance_c`, without branches."""
+    f = False
+    for i in range(NEV):
+        ga = g0[i]
+        gb = g1[i]
+        f = f | ((gb <= 0.0) & ((ga > 0.0) | (gb < -EVENT_TOL[i])))
+    return f
+
+
+@njit(cache=True, error_model="numpy")
+def substep_lanes(j, w, B, C0, P, b0, xp):
+    """Sub-step j of lanes 0 .. w − 1 of a block: lanes that run it (run flag 1 and j below
+    their sub-step count) and see no event take it (their state updated in B); those that
+    see one are flagged (row R_FLAG, state kept) for :func:`substep_located`. Returns the
+    number flagged. The loop over lanes is branch-free and touches only B (and, for a
+    model whose constants are not all floats, P): LLVM vectorises it.
+
+    ``error_model="numpy"``: a division by zero gives ±inf/NaN instead of raising, so
+    that the loop has no exit (a masked lane may hold anything; a running lane whose
+    numbers go non-finite is declared diverged at the next sample, as in the reference).
+    """
+    n = 0
+    for l in range(w):
+        x = lane_get(B, LANES, R_X, l, xp)
+        contact = int(B[R_CONTACT * LANES + l])
+        slip = int(B[R_SLIP * LANES + l])
+        C = lane_consts(B, l, C0, P, b0 + l, B[R_UA * LANES + l])
+        aux = model.link(x, contact, C)
+        g0 = model.events(x, contact, slip, C, aux)
+        a = model.deriv(x, contact, slip, C, aux)
+        y = rk4(x, a, contact, slip, C, B[R_H * LANES + l])
+        g1 = model.events(y, contact, slip, C, model.link(y, contact, C))
+        run = (B[R_RUN * LANES + l] > 0.0) & (j < B[R_NS * LANES + l])
+        fire = fires(g0, g1)
+        lane_select(B, LANES, R_X, l, run & (not fire), y, x)
+        f = run & fire
+        B[R_FLAG * LANES + l] = 1.0 if f else 0.0
+        n += f
+    return n
+
+
+@njit(cache=True, inline="always")
+def substep_located(B, l, C, t0, j, ev_t, ev_code, ev_x, n_ev, max_ev, xp):
+    """Sub-step j of lane l alone, through the scalar located-event path: :func:`advance_c`
+    over exactly [t0 + j·h, t0 + (j + 1)·h] (one sub-step of length h, the very
+    expressions of the single run's sub-step j), its state and mode back into B. Returns
+    advance_c's rc."""
+    S = LANES
+    h = B[R_H * S + l]
+    x, contact, slip, aux, rc = advance_c(
+        lane_get(B, S, R_X, l, xp), int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]), C,
+        t0 + j * h, h, 1, ev_t, ev_code, ev_x, n_ev, max_ev)
+    lane_put(B, S, R_X, l, x)
+    B[R_CONTACT * S + l] = contact
+    B[R_SLIP * S + l] = slip
+    return rc
 
 
 # ------------------------------------------------------------ array forms (Python side)

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import types
-from numba.extending import overload
 
 from .._jit import njit, prange
 from ..plant.layout import EV_BREAKAWAY, NY, Y_THM
@@ -53,7 +52,7 @@ from ._kernel import (
     sense,
     tick_apply,
 )
-from ._lanes import float_count, float_slots, lane_get, lane_put, lane_select
+from ._lanes import float_count, float_slots, lane_get, lane_put
 from ._online_metrics import metrics_events, metrics_reset
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
@@ -61,88 +60,104 @@ from . import _advance as plant
 from ..control.basic import hold_step as controller_step
 # --- end of hooks ---
 
+from ..control.base import lane_form
+
 model = plant.model
 NX = plant.NX
-NEV = model.NEV
-EVENT_TOL = model.EVENT_TOL
-#: lanes per block: the stride of the block's buffer, a compile-time constant (a block
-#: may use fewer lanes, see :func:`lockstep_batch`)
-LANES = 8
-# rows of the block's buffer B (slot r of lane l at B[r·LANES + l]): the state, the mode
-# (as floats), the lane's sub-step count and length, the run flag of the interval (1
-# running, 0 not, −1 failed in it), the event flag of a sub-step, the held input, then
-# the interval constants when they are all floats (:mod:`flexarm.sim._lanes`)
-R_X = 0
-R_CONTACT = NX
-R_SLIP = NX + 1
-R_RUN = NX + 2
-R_NS = NX + 3
-R_H = NX + 4
-R_FLAG = NX + 5
-R_UA = NX + 6
-R_C = NX + 7
+LANES = plant.LANES
+R_X, R_CONTACT, R_SLIP, R_RUN = plant.R_X, plant.R_CONTACT, plant.R_SLIP, plant.R_RUN
+R_NS, R_H, R_FLAG, R_UA, R_C = plant.R_NS, plant.R_H, plant.R_FLAG, plant.R_UA, plant.R_C
 
+#: the controller step's lane form (:class:`flexarm.control.base.LaneForm`), or None: a
+#: step without one runs whole, lane by lane (its inner advance, if any, inside it)
+LANE_FORM = lane_form(controller_step)
+NO_P = np.zeros((1, 1))  # the inner model's constants are its lanes' columns, not rebuilt
 
-def lane_consts(B, l, proto, P, i, u):  # pragma: no cover - replaced in compiled code
-    """Lane l's interval constants: its column of B when the model's constants are all
-    floats, else rebuilt by the model's ``consts`` hook from its plant vector P[i] and held
-    input u (a model whose constants carry arrays)."""
-    raise NotImplementedError("lane_consts is for compiled code")
+if LANE_FORM is None:
+    inner = plant
 
+    @njit(cache=True, inline="always")
+    def inner_prototypes(CP, CS0, b0):
+        """(state, constants, buffer) of the controller's inner model: none."""
+        return 0.0, 0.0, np.zeros(0)
 
-@overload(lane_consts, inline="always")
-def _ov_lane_consts(B, l, proto, P, i, u):
-    if float_count(proto) is not None:
-        def impl(B, l, proto, P, i, u):
-            return lane_get(B, LANES, R_C, l, proto)
-    else:
-        def impl(B, l, proto, P, i, u):
-            return model.consts(P[i], u)
-    return impl
+    @njit(cache=True, inline="always")
+    def control_begin(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+        """The controller's part of lane l before the inner model's lockstep advance:
+        here its whole step (U[l] its voltage); returns the inner sub-steps (0)."""
+        U[l] = controller_step(k, t, y, cp, cs, out)
+        return 0
 
+    @njit(cache=True, inline="always")
+    def inner_lockstep(jmax, w, FB, fC, fx, CSL, CNTF, none):
+        """The controller's inner model, advanced for all lanes together: nothing here."""
+        return
 
-@njit(cache=True, inline="always")
-def fires(g0, g1):
-    """Whether any event fires over a step with event functions g0 at its start and g1 at
-    its end: the firing rule of :func:`flexarm.sim._advance.advance_c`, without branches."""
-    f = False
-    for i in range(NEV):
-        ga = g0[i]
-        gb = g1[i]
-        f = f | ((gb <= 0.0) & ((ga > 0.0) | (gb < -EVENT_TOL[i])))
-    return f
+    @njit(cache=True, inline="always")
+    def control_end(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+        """The controller's part of lane l after the inner advance: its voltage."""
+        return U[l]
+else:
+    inner = LANE_FORM.advance
+    ctl_begin = LANE_FORM.begin
+    ctl_events = LANE_FORM.events
+    ctl_end = LANE_FORM.end
+    INNER_MAX_EV = LANE_FORM.max_events
 
+    @njit(cache=True, inline="always")
+    def inner_prototypes(CP, CS0, b0):
+        """(state, constants, buffer) of the controller's inner model: the types of what
+        its ``begin`` gives (called on a copy), and a block buffer of its lanes."""
+        go, fx, contact, slip, fC, nsub, dt = ctl_begin(0, 0.0, np.zeros(NY), CP[b0],
+                                                        CS0[b0].copy())
+        return fx, fC, np.zeros((inner.R_C + float_slots(fC)) * inner.LANES)
 
-@njit(cache=True, error_model="numpy")
-def substep_lanes(j, w, B, C0, P, b0, xp):
-    """Sub-step j of lanes 0 .. w − 1 of a block: lanes that run it (run flag 1 and j below
-    their sub-step count) and see no event take it (their state updated in B); those that
-    see one are flagged (row R_FLAG, state kept) for the scalar path. Returns the number
-    flagged. The loop over lanes is branch-free and touches only B (and, for a model whose
-    constants are not all floats, P): LLVM vectorises it.
+    @njit(cache=True, inline="always")
+    def control_begin(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+        """The controller's lane form up to its inner model's advance, which it puts in
+        lane l of the inner buffer FB; returns the inner sub-steps of the lane (0: none)."""
+        S = inner.LANES
+        go, x, contact, slip, C, nsub, dt = ctl_begin(k, t, y, cp, cs)
+        lane_put(FB, S, inner.R_X, l, x)
+        FB[inner.R_CONTACT * S + l] = contact
+        FB[inner.R_SLIP * S + l] = slip
+        lane_put(FB, S, inner.R_C, l, C)
+        FB[inner.R_NS * S + l] = nsub
+        FB[inner.R_H * S + l] = dt / nsub
+        FB[inner.R_RUN * S + l] = 1.0 if go else 0.0
+        return nsub if go else 0
 
-    ``error_model="numpy"``: a division by zero gives ±inf/NaN instead of raising, so
-    that the loop has no exit (a masked lane may hold anything; a running lane whose
-    numbers go non-finite is declared diverged at the next sample, as in the reference).
-    """
-    n = 0
-    for l in range(w):
-        x = lane_get(B, LANES, R_X, l, xp)
-        contact = int(B[R_CONTACT * LANES + l])
-        slip = int(B[R_SLIP * LANES + l])
-        C = lane_consts(B, l, C0, P, b0 + l, B[R_UA * LANES + l])
-        aux = model.link(x, contact, C)
-        g0 = model.events(x, contact, slip, C, aux)
-        a = model.deriv(x, contact, slip, C, aux)
-        y = plant.rk4(x, a, contact, slip, C, B[R_H * LANES + l])
-        g1 = model.events(y, contact, slip, C, model.link(y, contact, C))
-        run = (B[R_RUN * LANES + l] > 0.0) & (j < B[R_NS * LANES + l])
-        fire = fires(g0, g1)
-        lane_select(B, LANES, R_X, l, run & (not fire), y, x)
-        f = run & fire
-        B[R_FLAG * LANES + l] = 1.0 if f else 0.0
-        n += f
-    return n
+    @njit(cache=True, inline="always")
+    def inner_lockstep(jmax, w, FB, fC, fx, CSL, CNTF, none):
+        """The inner model of every lane that runs it, one sub-step at a time for all
+        lanes together (:func:`flexarm.sim._advance.substep_lanes` of its advance); a lane
+        whose event fires redoes that sub-step alone through the located path and is
+        marked failed (run flag −1) past the step's ``max_events`` events in the sample."""
+        S = inner.LANES
+        for l in range(w):
+            CNTF[l] = 0
+        for j in range(jmax):
+            if inner.substep_lanes(j, w, FB, fC, NO_P, 0, fx) == 0:
+                continue
+            for l in range(w):
+                if FB[inner.R_FLAG * S + l] == 0.0:
+                    continue
+                n_ev = ctl_events(CSL[l])
+                before = n_ev[0] + n_ev[1]
+                rc = inner.substep_located(FB, l, lane_get(FB, S, inner.R_C, l, fC), 0.0, j,
+                                           none, none, none, n_ev, INNER_MAX_EV - CNTF[l], fx)
+                CNTF[l] += int(n_ev[0] + n_ev[1] - before)
+                if rc:
+                    FB[inner.R_RUN * S + l] = -1.0
+
+    @njit(cache=True, inline="always")
+    def control_end(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+        """The controller's lane form from its inner model's advanced state on: the
+        voltage."""
+        S = inner.LANES
+        return ctl_end(k, t, y, cp, cs, out, lane_get(FB, S, inner.R_X, l, fx),
+                       int(FB[inner.R_CONTACT * S + l]), int(FB[inner.R_SLIP * S + l]),
+                       lane_get(FB, S, inner.R_C, l, fC), FB[inner.R_RUN * S + l] < 0.0)
 
 
 @njit(cache=True)
@@ -152,10 +167,13 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
     S = LANES
     xp = plant.load(X0[b0])  # the state's type (a tuple of NX floats)
     C0 = model.consts(P[b0], 0.0)  # the constants' type
+    fx, fC, FB = inner_prototypes(CP, CS0, b0)  # the controller's inner model, if any
     B = np.zeros((R_C + float_slots(C0)) * S)
     ACT = np.ones(w, dtype=np.int64)  # in the loop
     CNT = np.zeros(w, dtype=np.int64)  # events located in the current interval
+    CNTF = np.zeros(w, dtype=np.int64)  # events of the controller's inner model
     N0 = np.zeros(w, dtype=np.int64)
+    U = np.zeros(w)
     Y = np.zeros((w, NY))
     YM = np.zeros((w, NY))
     LS = np.zeros((w, NLS))
@@ -183,16 +201,35 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
         lane_put(B, S, R_C, l, model.consts(P[i], 0.0))
         metrics_reset(MA[i])
     ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA, INFO, XEND, B, ACT,
-          CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0)
+          CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0, FB, U, CNTF, fx, fC)
 
 
 def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA, INFO, XEND, B,
-           ACT, CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0):
+           ACT, CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0, FB, U, CNTF, fx,
+           fC):
     """The samples of a block (arrays allocated by :func:`run_block`)."""
     S = LANES
     for k in range(n_ticks + 1):
+        jin = 0
+        for l in range(w):  # each lane's measurement and its controller up to the inner model
+            if ACT[l] == 0:
+                continue
+            i = b0 + l
+            x = lane_get(B, S, R_X, l, xp)
+            contact = int(B[R_CONTACT * S + l])
+            slip = int(B[R_SLIP * S + l])
+            C = model.consts(P[i], B[R_UA * S + l])
+            aux = model.link(x, contact, C)
+            y = Y[l]
+            ym = YM[l]
+            ls = LS[l]
+            model.measure(x, contact, slip, C, aux, y)
+            sense(y, ym, SP[i], NOISE[i], k, ls[LS_THM_PREV], T)
+            ls[LS_THM_PREV] = ym[Y_THM]
+            jin = max(jin, control_begin(l, k, k * T, ym, CP[i], CSL[l], ROW[l], FB, U, fx, fC))
+        inner_lockstep(jin, w, FB, fC, fx, CSL, CNTF, evx)  # evx: empty, events only counted
         jmax = 0
-        for l in range(w):
+        for l in range(w):  # the rest of each lane's sample
             if ACT[l] == 0:
                 continue
             i = b0 + l
@@ -203,13 +240,9 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             C = model.consts(p, B[R_UA * S + l])
             aux = model.link(x, contact, C)
             y = Y[l]
-            ym = YM[l]
             ls = LS[l]
             row = ROW[l]
-            model.measure(x, contact, slip, C, aux, y)
-            sense(y, ym, SP[i], NOISE[i], k, ls[LS_THM_PREV], T)
-            ls[LS_THM_PREV] = ym[Y_THM]
-            u_new = controller_step(k, k * T, ym, CP[i], CSL[l], row)
+            u_new = control_end(l, k, k * T, YM[l], CP[i], CSL[l], row, FB, U, fx, fC)
             code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, SP[i], ls, div_angle, sig,
                                      row, MC[i], MA[i])
             if code == TICK_DIVERGED:
@@ -238,7 +271,7 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             break
         t0 = k * T
         for j in range(jmax):
-            if substep_lanes(j, w, B, C0, P, b0, xp) == 0:
+            if plant.substep_lanes(j, w, B, C0, P, b0, xp) == 0:
                 continue
             for l in range(w):  # the scalar located-event path, for the flagged lanes
                 if B[R_FLAG * S + l] == 0.0:
@@ -246,15 +279,9 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
                 i = b0 + l
                 n_ev = NEVA[l]
                 before = n_ev[0] + n_ev[1]
-                h = B[R_H * S + l]
-                x, contact, slip, aux, rc = plant.advance_c(
-                    lane_get(B, S, R_X, l, xp), int(B[R_CONTACT * S + l]),
-                    int(B[R_SLIP * S + l]), model.consts(P[i], B[R_UA * S + l]),
-                    t0 + j * h, h, 1, EVT[l], EVC[l], evx, n_ev, max_ev - CNT[l])
+                rc = plant.substep_located(B, l, model.consts(P[i], B[R_UA * S + l]), t0, j,
+                                           EVT[l], EVC[l], evx, n_ev, max_ev - CNT[l], xp)
                 CNT[l] += n_ev[0] + n_ev[1] - before
-                lane_put(B, S, R_X, l, x)
-                B[R_CONTACT * S + l] = contact
-                B[R_SLIP * S + l] = slip
                 if rc:
                     B[R_RUN * S + l] = -1.0  # failed: masked for the rest of the interval
         for l in range(w):
