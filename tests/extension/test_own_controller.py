@@ -56,3 +56,22 @@ def test_for_plant_builds_the_design_controller():
     plant = plant_preset("paper", contact_ratio=0.7)
     assert APIDSMC.for_plant(plant, observer=False).nominal == plant
     assert registry.controller_class("pd").for_plant(plant, kp=1.0, kd=0.1).kp == 1.0
+
+
+def test_builtin_names_need_no_entry_point_scan(monkeypatch):
+    """A Monte Carlo names its controller once per sample: a built-in class is named without
+    scanning the installed packages' entry points (which cost ≈ 10 ms a scan); a registered
+    one still is found through them."""
+    from flexarm.control.apidsmc import APIDSMC
+    from flexarm.control.apidsmc_variants import APIDSMCNoDO
+
+    def no_scan(group=None):
+        raise AssertionError("entry points scanned")
+
+    monkeypatch.setattr(registry, "entry_points", no_scan)
+    assert registry.name_of(APIDSMC) == "apidsmc"
+    assert registry.name_of(APIDSMCNoDO) == "apidsmc-no-do"
+    ep = md.EntryPoint("setpoint-pd", f"{SetpointPD.__module__}:SetpointPD", registry.GROUP)
+    monkeypatch.setattr(registry, "entry_points",
+                        lambda group=None: [ep] if group == registry.GROUP else [])
+    assert registry.name_of(SetpointPD) == "setpoint-pd"

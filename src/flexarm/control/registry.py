@@ -46,8 +46,15 @@ def available() -> dict[str, str]:
 
 
 def name_of(cls) -> str:
-    """The registered name of a controller class (the first, if it has several)."""
+    """The registered name of a controller class (the first, if it has several).
+
+    A built-in class is named without scanning the installed packages' entry points (the
+    scan costs ≈ 10 ms, and a Monte Carlo names its controller once per sample); the
+    built-in names come first in :func:`available` anyway, so the answer is the same."""
     target = f"{cls.__module__}:{cls.__qualname__}"
+    for name, where in BUILTIN.items():
+        if where == target:
+            return name
     for name, where in available().items():
         if where == target:
             return name
