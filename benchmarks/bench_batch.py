@@ -77,9 +77,9 @@ def flops_per_tick(nsub: int, fict_sub: float) -> float:
     return plant + fict + FLOPS["controller"] + FLOPS["loop"]
 
 
-#: 2 FMA pipes × 256 bit = 16 double flops per cycle per core (what LLVM uses here: the
-#: lane loop is vectorised 4 doubles wide; this machine reports an AVX-512 Intel Xeon, whose
-#: 512-bit peak would be twice this); the clock taken as the TSC's nominal 2.6 GHz
+#: 2 FMA pipes × 256 bit = 16 double flops per cycle per core (the lane loops are vectorised
+#: 4 doubles wide: the machine reports AVX2 and FMA, no AVX-512); the clock taken as the
+#: TSC's nominal 2.6 GHz
 PEAK_FLOPS_PER_CYCLE = 16
 NOMINAL_GHZ = 2.6
 
@@ -273,7 +273,7 @@ def main() -> int:
     print(f"same batch with a PD controller (the plant's share): lockstep {pd_rate:.1f} runs/s, "
           f"reference {pd_ref:.1f} runs/s (× {pd_rate / pd_ref:.2f})")
     # per lane and sample, lockstep, all threads: with PD ≈ plant + loop; APIDSMC adds the
-    # controller (Blocks II–IV and the fictitious arm, called per lane, scalar)
+    # controller (Blocks II–IV per lane, scalar; its fictitious arm in lanes, vectorised)
     us_pd = 1e6 * threads / pd_rate / (sim.n_ticks + 1)
     us_apid = 1e6 * threads / rates[n1] / (sim.n_ticks + 1)
     print(f"lockstep, µs per lane and sample per thread: with PD {us_pd:.3f} (plant sub-steps "

@@ -170,7 +170,7 @@ def advance_c(x, contact, slip, C, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_
 # ------------------------------------------------ lanes (the lockstep batch, _lockstep.py)
 #: lanes per block: the stride of a block's buffer, a compile-time constant (a block may
 #: use fewer lanes)
-LANES = 8
+LANES = 16
 # rows of a block's buffer B (slot r of lane l at B[r·LANES + l], :mod:`flexarm.sim._lanes`):
 # the state, the mode (as floats), the run flag of the interval (1 running, 0 not, −1
 # failed in it), the lane's sub-step count and length, the event flag of a sub-step, the
