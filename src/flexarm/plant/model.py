@@ -84,8 +84,25 @@ def initial_state(p: np.ndarray, initial) -> np.ndarray:
     return model_of(p).initial_state(p, initial)
 
 
+#: the last plant vectors' fastest rates, by their bytes: a study checks a variant's
+#: sub-steps and then batches it, two calls for one plant vector (≈ 0.3 ms each)
+_RATES: dict[bytes, float] = {}
+_RATES_KEPT = 256
+
+
 def fastest_rate(p: np.ndarray) -> float:
     """|fastest eigenvalue| of the plant linearised at rest, free and in contact [1/s]."""
+    key = np.ascontiguousarray(p, dtype=np.float64).tobytes()
+    rate = _RATES.get(key)
+    if rate is None:
+        rate = _fastest_rate(p)
+        if len(_RATES) >= _RATES_KEPT:
+            _RATES.pop(next(iter(_RATES)))  # the oldest
+        _RATES[key] = rate
+    return rate
+
+
+def _fastest_rate(p: np.ndarray) -> float:
     n = state_size(p)
     rate = 0.0
     for contact in (0, 1):

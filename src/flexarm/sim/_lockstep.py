@@ -218,7 +218,7 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             x = lane_get(B, S, R_X, l, xp)
             contact = int(B[R_CONTACT * S + l])
             slip = int(B[R_SLIP * S + l])
-            C = model.consts(P[i], B[R_UA * S + l])
+            C = plant.lane_consts(B, l, C0, P, i, B[R_UA * S + l])  # = consts(P[i], ua)
             aux = model.link(x, contact, C)
             y = Y[l]
             ym = YM[l]
@@ -237,7 +237,7 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             x = lane_get(B, S, R_X, l, xp)
             contact = int(B[R_CONTACT * S + l])
             slip = int(B[R_SLIP * S + l])
-            C = model.consts(p, B[R_UA * S + l])
+            C = plant.lane_consts(B, l, C0, P, i, B[R_UA * S + l])
             aux = model.link(x, contact, C)
             y = Y[l]
             ls = LS[l]
