@@ -48,15 +48,16 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     """
     import pandas as pd
 
-    from ..io.design import perturb
+    from ..io.perturber import Perturber
     from ..sim.batch import METRIC_NAMES, simulate_batch
 
     scenarios: list = []
     messages: list[str] = []
+    perturb = Perturber(base)  # flexarm.io.design.perturb, fast for plant numbers
     for v in variants:
         try:
             # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
-            s = perturb(base, v.overrides) if v.overrides else base
+            s = perturb(v.overrides) if v.overrides else base
             _check_substeps(s)  # a model too stiff to integrate is an invalid row
             scenarios.append(s)
             messages.append("")
