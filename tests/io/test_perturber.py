@@ -8,7 +8,8 @@ import pytest
 
 from flexarm.errors import ParameterError
 from flexarm.io.design import perturb
-from flexarm.io.perturber import Perturber
+from flexarm.io.perturber import Perturber, _float_literal
+from flexarm.io.resolve import _parse_literal
 from flexarm.io.scenario import load_scenario, scenario_from_dict
 from flexarm.plant.model import plant_vector
 from flexarm.studies.montecarlo import mc_plan
@@ -110,3 +111,16 @@ def test_plant_numbers_skip_the_generic_path(monkeypatch):
     with pytest.raises(ParameterError, match="tip_mass"):
         perturber(["plant.link.tip_mass=-1.0"])
     assert calls[-1] == ["plant.link.tip_mass=-1.0"]
+
+
+@pytest.mark.parametrize("raw", ["2.504398522516828", "-0.0", "0.0", "+1.5", "1e5", "1E-3",
+                                 "1.5e+300", "3.0e-320", "0.1", "7", "01.5", "1.", ".5",
+                                 "1_0.5", "inf", "nan", "1e", "0x1f", "true", "abc"])
+def test_a_value_reads_as_toml_reads_it(raw):
+    def read(f):
+        try:
+            v = f(raw, "k=" + raw)
+        except ParameterError as exc:
+            return "error", str(exc)
+        return type(v), repr(v)
+    assert read(_float_literal) == read(_parse_literal)

@@ -16,6 +16,7 @@ and every invalid sample go through the generic path, so an error reads exactly 
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 from .._validation import Frozen
@@ -36,6 +37,21 @@ _SECTIONS: dict[str, type[Frozen]] = {
     name: field.annotation for name, field in PlantParams.model_fields.items()
     if isinstance(field.annotation, type) and issubclass(field.annotation, Frozen)
 }
+
+
+#: a TOML float without underscores (what a study writes, ``format_value``): tomllib reads it
+#: with ``float()``, so the same text gives the same float here
+_TOML_FLOAT = re.compile(r"[+-]?(?:0|[1-9][0-9]*)(?:\.[0-9]+(?:[eE][+-]?[0-9]+)?|[eE][+-]?[0-9]+)")
+
+
+def _float_literal(raw: str, item: str):
+    """The value of ``raw`` as :func:`flexarm.io.resolve._parse_literal` reads it (a float
+    without parsing a TOML document when the text is a plain decimal float)."""
+    if _TOML_FLOAT.fullmatch(raw):
+        return float(raw)
+    from .resolve import _parse_literal
+
+    return _parse_literal(raw, item)
 
 
 class Perturber:
@@ -71,8 +87,6 @@ class Perturber:
     def _plant_numbers(overrides: Sequence[str]) -> dict[str, dict[str, float]] | None:
         """``{section: {field: value}}`` when every override sets a number on a float field
         of a plant section that the controller's model does not follow; else None."""
-        from .resolve import _parse_literal
-
         if isinstance(overrides, str):
             return None
         updates: dict[str, dict[str, float]] = {}
@@ -86,7 +100,7 @@ class Perturber:
                     or not _float_field(_SECTIONS[section], name):
                 return None
             try:
-                value = _parse_literal(raw.strip(), item)
+                value = _float_literal(raw.strip(), item)
             except ParameterError:
                 return None
             if type(value) is not float:
