@@ -136,7 +136,10 @@ def expand_design(parsed: list[tuple[list[str], Any, str]]) -> list[tuple[list[s
 
 def perturb(s, overrides):
     """``s`` with ``overrides`` applied as a study does: ``plant.`` keys change the true plant
-    only, the controller keeps its model (``design.`` keys change both)."""
+    only, the controller keeps its model (``design.`` keys change both).
+
+    A study perturbing one base many times uses :class:`flexarm.io.perturber.Perturber`,
+    this function specialised for plant numbers (pinned to it bit for bit)."""
     from .scenario import apply_overrides
 
     return apply_overrides(s, list(overrides), carry_nominal=False)
