@@ -151,6 +151,7 @@ def test_failed_lanes_are_masked_while_the_others_finish():
     np.testing.assert_array_equal(res.failure_time, ref.failure_time)
 
 
+@pytest.mark.slow  # compiles its own controller's kernels (~45 s); the failed-plant test stays
 def test_chattering_fictitious_arm_fails_its_lane_alone(paper08):
     """The controller's lane form: a fictitious arm past its switch limit (none allowed
     here, so its first contact fails it) in a lane's lockstep sub-step marks that lane's
