@@ -180,21 +180,21 @@ def register(app: typer.Typer) -> None:
                                      f"{', '.join(PAPER_STUDIES)}")
             sets = list(set_ or ())
             if output is not None:
-                default = output
+                target = output
             elif sets or scenario is not None:  # another design: its own default directory
                 import hashlib
 
                 tag = hashlib.sha256(json.dumps([scenario, sets]).encode()).hexdigest()[:10]
-                default = Path("flexarm-out") / f"study-{name}-{tag}"
+                target = Path("flexarm-out") / f"study-{name}-{tag}"
             else:
-                default = Path("flexarm-out") / f"study-{name}"
-            directory = _output(default, create=False)
+                target = Path("flexarm-out") / f"study-{name}"
+            directory = _output(target, create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
-                from ..io.scenario import load_scenario
+                from ..io.scenario import apply_overrides, load_scenario
                 from ..studies.paper import BASE_SCENARIO
 
-                _compile_notice(load_scenario(scenario or BASE_SCENARIO), verbose=verbose,
-                                quiet=quiet, batch=True)
+                design = apply_overrides(load_scenario(scenario or BASE_SCENARIO), sets)
+                _compile_notice(design, verbose=verbose, quiet=quiet, batch=True)
             report = run_paper_study(name, workers=workers, scheduler=scheduler,
                                      progress=_progress(quiet, as_json), duration=duration,
                                      directory=directory, sets=sets, scenario=scenario)
