@@ -51,9 +51,11 @@ def test_run_tables_have_units_and_no_filler_columns(quick_report):
         assert needed in headers, needed
     assert not headers & {"seed", "sample", "message", "e_p_deg"}
     for hs, rows in tables:
+        assert "" not in hs, f"an empty header cell (an index row?) in {hs}"
         if len(rows) < 2:
             continue
         width = len(rows[0])
+        assert len(hs) == width, (hs, rows[0])  # one header per column, no 0…n−1 index
         for j in range(width):
             column = {r[j] for r in rows if len(r) == width}
             assert len(column) > 1, f"constant column {hs[j - width] if hs else j}"

@@ -67,11 +67,18 @@ def _frame_html(table) -> str:
 
     rows = len(table) if hasattr(table, "__len__") else "?"
     shown, same = run_table(table)
+    import pandas as pd
+
+    # an index that says something is a column (a named index would be a second header row
+    # of empty cells); a plain 0…n−1 is filler
+    if not isinstance(shown.index, pd.RangeIndex) or any(shown.index.names):
+        shown = shown.reset_index()
     constants = ("<p>Same in every run: " + escape(", ".join(
         f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in same.items()))
         + "</p>") if same else ""
     return (f"<details><summary>Runs ({rows} rows)</summary>" + constants
-            + shown.to_html(float_format=lambda v: f"{v:.4g}", border=0, classes="runs")
+            + shown.to_html(float_format=lambda v: f"{v:.4g}", border=0, classes="runs",
+                            index=False)
             + "</details>")
 
 
