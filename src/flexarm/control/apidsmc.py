@@ -127,7 +127,11 @@ def _sat(v):
 def block3_begin(T, pn, cs):
     """Block III before its fictitious arm moves: the cache at the current λ̂ (M⁻¹ of eq.
     13 and the sub-step count, recomputed when λ̂ moved). Returns (C3, nsub): the lumped
-    model's interval constants of the fictitious arm and its sub-steps for this sample."""
+    model's interval constants of the fictitious arm and its sub-steps for this sample.
+
+    Block III's state: the fictitious-arm slice ``cs[S_F:S_F + NF]``, λ̂ (S_LAM), θm(t_{k−1})
+    (S_THM_PREV) and the cache at one λ̂ (S_C_…); :func:`apidsmc_step` and its lane form
+    move the arm between :func:`block3_begin` and :func:`block3_end`."""
     lam = cs[S_LAM]
     if cs[S_C_LAM] != lam:  # λ̂ moved: M⁻¹ and the sub-step count at the new λ̂
         i11, i12, i21, i22 = fict_matrix_inverse(pn, lam)
@@ -154,21 +158,6 @@ def block3_end(k, thm, gl_meas, T, pn, cp, cs, C3):
         cs[S_LAM] = lam
     cs[S_THM_PREV] = thm
     return lam, dthc_f, fe_f, gl_f
-
-
-@njit(cache=True, inline="always")
-def block3_estimation(k, thm, gl_meas, T, pn, cp, cs):
-    """Block III: the fictitious arm driven by θm over [t_{k−1}, t_k], then eq. (24).
-
-    Its state: the fictitious-arm slice ``cs[S_F:S_F + NF]``, λ̂ (S_LAM), θm(t_{k−1})
-    (S_THM_PREV) and the cache at one λ̂ (S_W…). Returns (ok, λ̂, θ̇c^f, F̂e, Γ_l^f); ok is
-    False when the fictitious arm chatters (more switches in a sample than allowed).
-    """
-    C3, nsub = block3_begin(T, pn, cs)
-    if k > 0 and fict_advance(cs[S_F:S_F + NF], cs[S_THM_PREV], thm, T, C3, nsub) < 0:
-        return False, cs[S_LAM], 0.0, 0.0, 0.0
-    lam, dthc_f, fe_f, gl_f = block3_end(k, thm, gl_meas, T, pn, cp, cs, C3)
-    return True, lam, dthc_f, fe_f, gl_f
 
 
 @njit(cache=True, inline="always")
