@@ -149,13 +149,15 @@ def block3_begin(T, pn, cs):
 def block3_end(k, thm, gl_meas, T, pn, cp, cs, C3):
     """Block III after its fictitious arm moved over [t_{k−1}, t_k]: its outputs, then eq.
     (24). Returns (λ̂, θ̇c^f, F̂e, Γ_l^f)."""
+    # (every load and store unconditional, the choices selects: a lane loop vectorises it)
     f = cs[S_F:S_F + NF]
     lam = cs[S_LAM]
-    dthm_f = (thm - cs[S_THM_PREV]) / T if k > 0 else 0.0
+    thm_prev = cs[S_THM_PREV]
+    dthm_f = (thm - thm_prev) / T if k > 0 else 0.0
     ddtht_f, dthc_f, fe_f, gl_f = fict_outputs(f, thm, dthm_f, C3)
-    if f[F_CONTACT] > 0.5:
-        lam = update_contact_ratio(lam, cp[C_ALPHA], gl_f, gl_meas, cp[C_LMIN], cp[C_LMAX])
-        cs[S_LAM] = lam
+    moved = update_contact_ratio(lam, cp[C_ALPHA], gl_f, gl_meas, cp[C_LMIN], cp[C_LMAX])
+    lam = moved if f[F_CONTACT] > 0.5 else lam  # eq. (24) while the fictitious arm touches
+    cs[S_LAM] = lam
     cs[S_THM_PREV] = thm
     return lam, dthc_f, fe_f, gl_f
 
@@ -178,14 +180,17 @@ def block2_impedance(t, force, lam, pn, cp, cs):
 @njit(cache=True, inline="always")
 def observer_estimate(sigma, cp, cs):
     """The disturbance observer's estimate ê = d̂ + (∂p/∂σ)σ (eq. 38); 0 when it is off."""
-    return cs[S_DHAT] + cp[C_DPDS] * sigma if cp[C_USE_DO] != 0.0 else 0.0
+    e_hat = cs[S_DHAT] + cp[C_DPDS] * sigma
+    return e_hat if cp[C_USE_DO] != 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")
 def observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs):
-    """d̂ for the next sample, eq. (45) by forward Euler, with the applied voltage."""
-    if cp[C_USE_DO] != 0.0:
-        cs[S_DHAT] += T * (-cp[C_DPDS] * (a * dyc + b * ua + z - ddther + e_hat))
+    """d̂ for the next sample, eq. (45) by forward Euler, with the applied voltage (kept
+    when the observer is off)."""
+    d_hat = cs[S_DHAT]
+    moved = d_hat + T * (-cp[C_DPDS] * (a * dyc + b * ua + z - ddther + e_hat))
+    cs[S_DHAT] = moved if cp[C_USE_DO] != 0.0 else d_hat
 
 
 @njit(cache=True, inline="always")
@@ -266,17 +271,15 @@ def step_after_arm(k, t, y, cp, cs, out, C3):
     thm = y[Y_THM]
     f = cs[S_F:S_F + NF]
     lam, dthc_f, fe_f, gl_f = block3_end(k, thm, y[Y_GL], T, pn, cp, cs, C3)
-    force = fe_f if cp[C_FMODE] == F_ESTIMATE else y[Y_FE]
+    fe_sensor = y[Y_FE]
+    force = fe_f if cp[C_FMODE] == F_ESTIMATE else fe_sensor
     thd, thr, dthr, ddthr, kp = block2_impedance(t, force, lam, pn, cp, cs)
-    if cp[C_YMODE] == Y_MOTOR:
-        yc = thm
-        dyc = y[Y_DTHM]
-    elif f[F_CONTACT] > 0.5:
-        yc = f[F_THC]
-        dyc = dthc_f
-    else:
-        yc = f[F_THT]
-        dyc = f[F_DTHT]
+    # y: θm (eq. 27 literally), else θc^f in contact, θt^f free (loads first, then selects)
+    motor = cp[C_YMODE] == Y_MOTOR
+    touching = f[F_CONTACT] > 0.5
+    dthm, thc_f, tht_f, dtht_f = y[Y_DTHM], f[F_THC], f[F_THT], f[F_DTHT]
+    yc = thm if motor else (thc_f if touching else tht_f)
+    dyc = dthm if motor else (dthc_f if touching else dtht_f)
     u, e, E, sigma, u_pid, u_s, u_n, e_hat = block4_position(yc, dyc, thr, dthr, ddthr, force,
                                                              lam, T, pn, cp, cs)
     write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
@@ -311,9 +314,9 @@ def lanes_begin(k, t, y, cp, cs):
     f = cs[S_F:S_F + NF]
     if k > 0:
         x, contact, n_ev = fict_start(f, cs[S_THM_PREV], y[Y_THM], T)
-    else:  # not advanced at the first sample
+    else:  # not advanced at the first sample: its own state, which lanes_end stores back
         x = (f[0], f[1], f[F_THT], f[F_DTHT], f[F_THC], f[F_S])
-        contact = 0
+        contact = 1 if f[F_CONTACT] > 0.5 else 0
     return k > 0, x, contact, 1, C3, nsub, T
 
 
@@ -326,12 +329,15 @@ def lanes_events(cs):
 @njit(cache=True, inline="always")
 def lanes_end(k, t, y, cp, cs, out, x, contact, slip, C3, failed):
     """:func:`apidsmc_step` from the fictitious arm's advance on (its state x, contact;
-    ``failed``: it chattered)."""
-    if k > 0:
-        fict_store(cs[S_F:S_F + NF], x, contact)
-    if failed:
-        return np.nan
-    return step_after_arm(k, t, y, cp, cs, out, C3)
+    ``failed``: it chattered).
+
+    Branch-free for the lockstep batch's lane loop: the state is stored back at k = 0 too
+    (:func:`lanes_begin` gave it unchanged), and a failed lane computes the rest of the
+    step too but returns NaN (the run ends there as diverged, its controller state never
+    read again) — what :func:`apidsmc_step` returns."""
+    fict_store(cs[S_F:S_F + NF], x, contact)
+    u = step_after_arm(k, t, y, cp, cs, out, C3)
+    return np.nan if failed else u
 
 
 apidsmc_step_lanes = LaneForm(advance=lumped_advance, begin=lanes_begin, events=lanes_events,
@@ -341,11 +347,30 @@ apidsmc_step_lanes = LaneForm(advance=lumped_advance, begin=lanes_begin, events=
 @njit(cache=True, inline="always")
 def write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
                     force, kp, f, gl_f):
-    """The logged internals (:data:`INTERNALS`, in order)."""
-    values = (thd, thr, dthr, yc, e, E, sigma, cs[S_KP], cs[S_KI], cs[S_KD], cs[S_DHAT],
-              e_hat, u_pid, u_s, u_n, lam, force, kp, f[F_THT], f[F_THC], f[F_CONTACT], gl_f)
-    for i in range(len(values)):
-        out[i] = values[i]
+    """The logged internals (:data:`INTERNALS`, in order), one store each (no loop over a
+    tuple: a lane loop stays branch-free)."""
+    out[0] = thd
+    out[1] = thr
+    out[2] = dthr
+    out[3] = yc
+    out[4] = e
+    out[5] = E
+    out[6] = sigma
+    out[7] = cs[S_KP]
+    out[8] = cs[S_KI]
+    out[9] = cs[S_KD]
+    out[10] = cs[S_DHAT]
+    out[11] = e_hat
+    out[12] = u_pid
+    out[13] = u_s
+    out[14] = u_n
+    out[15] = lam
+    out[16] = force
+    out[17] = kp
+    out[18] = f[F_THT]
+    out[19] = f[F_THC]
+    out[20] = f[F_CONTACT]
+    out[21] = gl_f
 
 
 _PAPER = preset_table("paper")

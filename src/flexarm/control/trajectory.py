@@ -31,22 +31,39 @@ _D2R = math.pi / 180.0
 
 
 @njit(cache=True, inline="always")
+def _later_piece(tr, i, t, piece):
+    """``piece`` = (start, a, b, c, first) replaced by piece i when it exists and has
+    started at t (a select, no branch)."""
+    ts, a, b, c, first = piece
+    n, ts_i, a_i, b_i, c_i = tr[0], tr[1 + 4 * i], tr[2 + 4 * i], tr[3 + 4 * i], tr[4 + 4 * i]
+    take = (i < n) & (t >= ts_i)  # every load before the selects: none under a branch
+    return (ts_i if take else ts, a_i if take else a, b_i if take else b,
+            c_i if take else c, False if take else first)
+
+
+@njit(cache=True, inline="always")
 def trajectory(tr, t):
-    """(θd, θ̇d, θ̈d) at time t of the piecewise quadratic ``tr``."""
-    j = 0
-    for i in range(1, int(tr[0])):
-        if t >= tr[1 + 4 * i]:
-            j = i
-        else:
-            break
-    k = 1 + 4 * j
-    tau = t - tr[k] if j > 0 or t >= tr[k] else 0.0
-    a = tr[k + 1]
-    b = tr[k + 2]
-    c = tr[k + 3]
-    if j == 0 and t < tr[k]:  # before the first piece: its value at its start, at rest
-        return a, 0.0, 0.0
-    return a + b * tau + c * tau * tau, b + 2.0 * c * tau, 2.0 * c
+    """(θd, θ̇d, θ̈d) at time t of the piecewise quadratic ``tr``.
+
+    The piece is the last whose start is ≤ t (starts increase, :func:`from_pieces`),
+    picked by selects over the MAX_PIECES slots, written out (no loop, no load at a
+    computed index: in the lockstep batch's lane loop it vectorises)."""
+    piece = (tr[1], tr[2], tr[3], tr[4], True)  # first: t is in (or before) the first piece
+    piece = _later_piece(tr, 1, t, piece)
+    piece = _later_piece(tr, 2, t, piece)
+    piece = _later_piece(tr, 3, t, piece)
+    piece = _later_piece(tr, 4, t, piece)
+    piece = _later_piece(tr, 5, t, piece)
+    piece = _later_piece(tr, 6, t, piece)
+    piece = _later_piece(tr, 7, t, piece)
+    ts, a, b, c, first = piece
+    before = first & (t < ts)  # before the first piece: its value at its start, at rest
+    tau = t - ts
+    q, dq, ddq = a + b * tau + c * tau * tau, b + 2.0 * c * tau, 2.0 * c
+    return (a if before else q), (0.0 if before else dq), (0.0 if before else ddq)
+
+
+assert MAX_PIECES == 8, "trajectory() picks among exactly MAX_PIECES pieces"
 
 
 def from_pieces(pieces) -> np.ndarray:

@@ -125,19 +125,24 @@ def step_reference(step) -> tuple[str, str]:
 
 
 def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: int,
-                       step) -> ModuleType:
+                       step, sizes: tuple[int, ...] | None = None) -> ModuleType:
     """The instance of a template bound to a plant advance and a controller step (the
-    closed loop, the lockstep batch): the template itself for its own pair."""
+    closed loop, the lockstep batch; ``sizes``: the lockstep's vector lengths, its
+    ``SIZES``): the template itself for its own pair."""
     module, name = step_reference(step)
-    key = (stem, model.__name__, nx, module, name)
+    sizes = None if sizes is None else tuple(int(v) for v in sizes)
+    key = (stem, model.__name__, nx, module, name, sizes)
     if key in _INSTANCES:
         return _INSTANCES[key]
     adv = advance_module(model, nx)
-    if adv is _advance_template and step is template.controller_step:
+    if adv is _advance_template and step is template.controller_step and (
+            sizes is None or sizes == template.SIZES):
         mod = template
     else:
         hooks = (f"import {adv.__name__} as plant\n"
                  f"from {module} import {name} as controller_step\n")
+        if sizes is not None:
+            hooks += f"\nSIZES = {sizes!r}\n"
         mod = _instantiate(template, hooks,
                            [_source_of(model), _source_of(sys.modules[module])],
                            f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{name}")
@@ -151,8 +156,11 @@ def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
     return _controlled_module(_loop_template, "loop", model, nx, step)
 
 
-def lockstep_module(model: ModuleType, nx: int, step) -> ModuleType:
+def lockstep_module(model: ModuleType, nx: int, step, sizes: tuple[int, int, int, int]
+                    ) -> ModuleType:
     """The :mod:`flexarm.sim._lockstep` instance (the lockstep batch kernel) for link model
     ``model`` (``nx`` slots) and the compiled controller step ``step``: the same hooks as
-    :func:`loop_module`'s instance."""
-    return _controlled_module(_lockstep_template, "lockstep", model, nx, step)
+    :func:`loop_module`'s instance, and ``sizes`` = (plant vector, controller parameter
+    vector, controller state, internals row) lengths, the compile-time row offsets of its
+    block layout (an instance per sizes)."""
+    return _controlled_module(_lockstep_template, "lockstep", model, nx, step, sizes)

@@ -133,25 +133,36 @@ TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
-def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
-    """Sample k, second half: delay, saturation, divergence check, log (every
-    ``ls[LS_LOG_EVERY]``-th sample, when ``sig`` has columns), metrics (every sample).
+def tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle):
+    """Sample k, second half, up to the log: delay, saturation, divergence check.
 
-    Returns (code, u, ua): TICK_DIVERGED (nothing logged), TICK_LAST or TICK_CONTINUE.
-    """
-    t = k * T
-    if sp[SP_DELAY] != 0.0:
-        u = ls[LS_U_PREV]
-        ls[LS_U_PREV] = u_new
-    else:
-        u = u_new
+    Returns (code, u, ua): TICK_DIVERGED, TICK_LAST or TICK_CONTINUE."""
+    delay = sp[SP_DELAY] != 0.0  # (loads and stores unconditional: lane loops vectorise)
+    u_prev = ls[LS_U_PREV]
+    u = u_prev if delay else u_new
+    ls[LS_U_PREV] = u_new if delay else u_prev
     usat = p[P_USAT]
     ua = min(max(u, -usat), usat)
     if is_diverged(x, y, u_new, div_angle, T):
         return TICK_DIVERGED, u, ua
+    return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
+
+
+@njit(cache=True, inline="always")
+def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
+    """Sample k, second half: :func:`tick_saturate`, then the log (every
+    ``ls[LS_LOG_EVERY]``-th sample, when ``sig`` has columns) and the metrics (every
+    sample) unless it diverged (nothing logged then).
+
+    Returns (code, u, ua): TICK_DIVERGED, TICK_LAST or TICK_CONTINUE.
+    """
+    code, u, ua = tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle)
+    if code == TICK_DIVERGED:
+        return code, u, ua
+    t = k * T
     if sig.shape[1] > 0:
         every = max(1, int(ls[LS_LOG_EVERY]))  # sim.log_every: every k-th sample logged
         if k % every == 0:
             log_row(sig, k // every, t, y, u, ua)
     metrics_tick(ma, mc, k, t, T, y, u, ua, row)
-    return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
+    return code, u, ua

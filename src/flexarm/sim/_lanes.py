@@ -54,7 +54,8 @@ def lane_put(B, S, r0, l, v):  # pragma: no cover - replaced in compiled code
 
 
 def lane_select(B, S, r0, l, keep, y, x):  # pragma: no cover - replaced in compiled code
-    """B[(r0 + i)·S + l] = y[i] if keep else x[i]: a store without a branch."""
+    """B[(r0 + i)·S + l] = y[i] if keep else x[i]: a store without a branch (nothing when x
+    has no column form)."""
     raise NotImplementedError("lane_select is for compiled code")
 
 
@@ -82,8 +83,6 @@ def _ov_lane_put(B, S, r0, l, v):
 
 @overload(lane_select, inline="always")
 def _ov_lane_select(B, S, r0, l, keep, y, x):
-    n = float_count(x)
-    if n is None:
-        return None
-    lines = [f"B[(r0 + {i}) * S + l] = y[{i}] if keep else x[{i}]" for i in range(n)]
+    n = float_count(x)  # no column form: nothing stored (as lane_put)
+    lines = [f"B[(r0 + {i}) * S + l] = y[{i}] if keep else x[{i}]" for i in range(n or 0)]
     return _compile("lane_select_impl", "B, S, r0, l, keep, y, x", lines)

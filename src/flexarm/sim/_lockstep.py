@@ -43,24 +43,31 @@ from ._kernel import (
     LS_THM_PREV,
     NLS,
     NSIG,
+    NSP,
     STATUS_COMPLETED,
     STATUS_DIVERGED,
     STATUS_FAILED,
+    TICK_CONTINUE,
     TICK_DIVERGED,
     TICK_LAST,
     finish,
     sense,
-    tick_apply,
+    tick_saturate,
 )
-from ._lanes import float_count, float_slots, lane_get, lane_put
-from ._online_metrics import metrics_events, metrics_reset
+from ._lanerow import flat_view, lane_row
+from ._lanes import float_count, float_slots, lane_get, lane_put, lane_select
+from ._online_metrics import NMA, NMC, metrics_events, metrics_reset, metrics_tick
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from . import _advance as plant
 from ..control.basic import hold_step as controller_step
+
+#: lengths of the variants' plant vector, controller parameter and state vectors and
+#: internals row: compile-time constants of the block's layout (Z below)
+SIZES = (21, 1, 1, 1)
 # --- end of hooks ---
 
-from ..control.base import lane_form
+from ..control.base import lane_form  # noqa: E402  (after the hooks block)
 
 model = plant.model
 NX = plant.NX
@@ -82,21 +89,21 @@ if LANE_FORM is None:
         return 0.0, 0.0, np.zeros(0)
 
     @njit(cache=True, inline="always")
-    def control_begin(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+    def control_begin(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
         """The controller's part of lane l before the inner model's lockstep advance:
-        here its whole step (U[l] its voltage); returns the inner sub-steps (0)."""
-        U[l] = controller_step(k, t, y, cp, cs, out)
+        here its whole step (its voltage into row Z_U); returns the inner sub-steps (0)."""
+        Z[Z_U * LANES + l] = controller_step(k, t, y, cp, cs, out)
         return 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, CSL, CNTF, none):
+    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none):
         """The controller's inner model, advanced for all lanes together: nothing here."""
         return
 
     @njit(cache=True, inline="always")
-    def control_end(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+    def control_end(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
         """The controller's part of lane l after the inner advance: its voltage."""
-        return U[l]
+        return Z[Z_U * LANES + l]
 else:
     inner = LANE_FORM.advance
     ctl_begin = LANE_FORM.begin
@@ -113,7 +120,7 @@ else:
         return fx, fC, np.zeros((inner.R_C + float_slots(fC)) * inner.LANES)
 
     @njit(cache=True, inline="always")
-    def control_begin(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+    def control_begin(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
         """The controller's lane form up to its inner model's advance, which it puts in
         lane l of the inner buffer FB; returns the inner sub-steps of the lane (0: none)."""
         S = inner.LANES
@@ -128,7 +135,7 @@ else:
         return nsub if go else 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, CSL, CNTF, none):
+    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none):
         """The inner model of every lane that runs it, one sub-step at a time for all
         lanes together (:func:`flexarm.sim._advance.substep_lanes` of its advance); a lane
         whose event fires redoes that sub-step alone through the located path and is
@@ -142,7 +149,7 @@ else:
             for l in range(w):
                 if FB[inner.R_FLAG * S + l] == 0.0:
                     continue
-                n_ev = ctl_events(CSL[l])
+                n_ev = ctl_events(lane_row(Z, Z_CS, l, NCSV))
                 before = n_ev[0] + n_ev[1]
                 rc = inner.substep_located(FB, l, lane_get(FB, S, inner.R_C, l, fC), 0.0, j,
                                            none, none, none, n_ev, INNER_MAX_EV - CNTF[l], fx)
@@ -151,13 +158,36 @@ else:
                     FB[inner.R_RUN * S + l] = -1.0
 
     @njit(cache=True, inline="always")
-    def control_end(l, k, t, y, cp, cs, out, FB, U, fx, fC):
+    def control_end(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
         """The controller's lane form from its inner model's advanced state on: the
         voltage."""
         S = inner.LANES
         return ctl_end(k, t, y, cp, cs, out, lane_get(FB, S, inner.R_X, l, fx),
                        int(FB[inner.R_CONTACT * S + l]), int(FB[inner.R_SLIP * S + l]),
                        lane_get(FB, S, inner.R_C, l, fC), FB[inner.R_RUN * S + l] < 0.0)
+
+
+# ---- the block's loop buffer Z (lane stride LANES, rows below): every per-variant vector the
+# sample touches besides the plant's (B) and the inner model's (FB) buffers, each lane's
+# view of it a LaneRow (flexarm.sim._lanerow); its row offsets are compile-time constants
+# (SIZES), so LLVM proves the lanes of a loop over them independent
+NPV, NCPV, NCSV, NINTV = SIZES
+Z_Y = 0  # the true plant signals y
+Z_YM = Z_Y + NY  # the measured ones
+Z_LS = Z_YM + NY  # the loop state
+Z_SP = Z_LS + NLS  # the sensor vector (copied at the block's start)
+Z_MC = Z_SP + NSP  # the metrics configuration (copied)
+Z_MA = Z_MC + NMC  # the metric accumulators (copied out when the lane finishes)
+Z_PV = Z_MA + NMA  # the plant vector (copied)
+Z_CP = Z_PV + NPV  # the controller's parameter vector (copied)
+Z_CS = Z_CP + NCPV  # its state
+Z_ROW = Z_CS + NCSV  # its internals of the sample
+Z_U = Z_ROW + NINTV  # its voltage (a step without a lane form)
+Z_ACT = Z_U + 1  # 1 while the lane is in the loop, else 0
+Z_CODE = Z_ACT + 1  # tick code of the sample (TICK_*)
+Z_SLIP = Z_CODE + 1  # the slip mode after the input jump
+NZ = Z_SLIP + 1
+MA_PROTO = (0.0,) * NMA  # the accumulators as a tuple (lane_get's prototype)
 
 
 @njit(cache=True)
@@ -167,18 +197,16 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
     S = LANES
     xp = plant.load(X0[b0])  # the state's type (a tuple of NX floats)
     C0 = model.consts(P[b0], 0.0)  # the constants' type
-    fx, fC, FB = inner_prototypes(CP, CS0, b0)  # the controller's inner model, if any
-    B = np.zeros((R_C + float_slots(C0)) * S)
-    ACT = np.ones(w, dtype=np.int64)  # in the loop
+    fx, fC, FB0 = inner_prototypes(CP, CS0, b0)  # the controller's inner model, if any
+    # the plant's block buffer B, the loop's Z and the inner model's FB: flat views of one
+    # allocation at constant offsets (flexarm.sim._lanerow.flat_view)
+    nb = (R_C + float_slots(C0)) * S
+    BUF = np.zeros(nb + NZ * S + FB0.shape[0])
+    B = flat_view(BUF, 0)
+    Z = flat_view(BUF, nb)  # (FB, at nb + NZ·S, is set by the controller's lane form)
     CNT = np.zeros(w, dtype=np.int64)  # events located in the current interval
     CNTF = np.zeros(w, dtype=np.int64)  # events of the controller's inner model
     N0 = np.zeros(w, dtype=np.int64)
-    U = np.zeros(w)
-    Y = np.zeros((w, NY))
-    YM = np.zeros((w, NY))
-    LS = np.zeros((w, NLS))
-    CSL = np.empty((w, CS0.shape[1]))
-    ROW = np.zeros((w, n_int))
     # as the reference: the event buffer is emptied every sample and a sample fails past
     # max_ev events, so max_ev + 2 slots (with a break-away at the sample) never overflow
     EVT = np.zeros((w, max_ev + 2))
@@ -196,23 +224,86 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
         B[R_SLIP * S + l] = mode[1]
         B[R_NS * S + l] = NSUB[i]
         B[R_H * S + l] = T / NSUB[i]
-        for m in range(CS0.shape[1]):
-            CSL[l, m] = CS0[i, m]
         lane_put(B, S, R_C, l, model.consts(P[i], 0.0))
-        metrics_reset(MA[i])
-    ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA, INFO, XEND, B, ACT,
-          CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0, FB, U, CNTF, fx, fC)
+        _copy_in(Z, Z_SP, l, SP[i], NSP)
+        _copy_in(Z, Z_MC, l, MC[i], NMC)
+        _copy_in(Z, Z_PV, l, P[i], NPV)
+        _copy_in(Z, Z_CP, l, CP[i], NCPV)
+        _copy_in(Z, Z_CS, l, CS0[i], NCSV)
+        metrics_reset(lane_row(Z, Z_MA, l, NMA))
+        Z[Z_ACT * S + l] = 1.0
+    ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
+          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, FB0.shape[0])
 
 
-def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA, INFO, XEND, B,
-           ACT, CNT, N0, Y, YM, LS, CSL, ROW, EVT, EVC, NEVA, evx, sig, xp, C0, FB, U, CNTF, fx,
-           fC):
+@njit(cache=True, inline="always")
+def _copy_in(Z, r0, l, v, n):
+    for m in range(n):
+        Z[(r0 + m) * LANES + l] = v[m]
+
+
+@njit(cache=True, inline="always")
+def _finish_lane(Z, l, MA, i, INFO, XEND, status, last, n_ticks, n_ev, contact, slip, x):
+    """The end of lane l's run: its info, final state and metric accumulators out."""
+    finish(INFO[i], XEND[i], status, last, n_ticks, n_ev, contact, slip, x)
+    for m in range(NMA):
+        MA[i, m] = Z[(Z_MA + m) * LANES + l]
+    Z[Z_ACT * LANES + l] = 0.0
+
+
+@njit(cache=True, inline="always")
+def sample_end_lanes(k, w, T, n_ticks, div_angle, B, Z, FB, sig, xp, C0, P, b0, fx, fC):
+    """The second half of sample k for lanes 0 .. w − 1 in one branch-free loop: the
+    controller's step from its inner model's advanced state on, the hold, saturation and
+    divergence test (:func:`flexarm.sim._kernel.tick_saturate`), the metrics, the input's
+    jump (the slip mode after it into row Z_SLIP) and the interval constants at the held
+    input. Lanes out of the loop compute too and are thrown away (their run flag is 0); the
+    tick code goes to row Z_CODE for :func:`ticks` to finish the lanes that end here."""
+    S = LANES
+    for l in range(w):
+        x = lane_get(B, S, R_X, l, xp)
+        contact = int(B[R_CONTACT * S + l])
+        slip = int(B[R_SLIP * S + l])
+        C = plant.lane_consts(B, l, C0, P, b0 + l, B[R_UA * S + l])
+        aux = model.link(x, contact, C)
+        y = lane_row(Z, Z_Y, l, NY)
+        ym = lane_row(Z, Z_YM, l, NY)
+        ls = lane_row(Z, Z_LS, l, NLS)
+        pv = lane_row(Z, Z_PV, l, NPV)
+        row = lane_row(Z, Z_ROW, l, NINTV)
+        u_new = control_end(l, k, k * T, ym, lane_row(Z, Z_CP, l, NCPV),
+                            lane_row(Z, Z_CS, l, NCSV), row, FB, Z, fx, fC)
+        code, u, ua = tick_saturate(k, n_ticks, T, u_new, x, y, pv, lane_row(Z, Z_SP, l, NSP),
+                                    ls, div_angle)
+        # tick_apply without the log (a batch keeps none): the sample into the metrics
+        # unless it diverged — accumulated, then the accumulators before it put back by a
+        # select (a store under the branch would keep the loop from vectorising)
+        before = lane_get(Z, S, Z_MA, l, MA_PROTO)
+        metrics_tick(lane_row(Z, Z_MA, l, NMA), lane_row(Z, Z_MC, l, NMC), k, k * T, T, y, u,
+                     ua, row)
+        lane_select(Z, S, Z_MA, l, code != TICK_DIVERGED, lane_get(Z, S, Z_MA, l, MA_PROTO),
+                    before)
+        go = (Z[Z_ACT * S + l] != 0.0) & (code == TICK_CONTINUE)
+        C1 = model.consts(pv, ua)
+        Z[Z_SLIP * S + l] = model.input_jump(x, contact, slip, C1, aux)
+        Z[Z_CODE * S + l] = code
+        B[R_UA * S + l] = ua if go else B[R_UA * S + l]
+        lane_select(B, S, R_C, l, go, C1, C)
+        B[R_RUN * S + l] = 1.0 if go else 0.0
+
+
+def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
+           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, nfb):
     """The samples of a block (arrays allocated by :func:`run_block`)."""
     S = LANES
+    nb = (R_C + float_slots(C0)) * S
+    B = flat_view(BUF, 0)
+    Z = flat_view(BUF, nb)
+    FB = flat_view(BUF, nb + NZ * S)
     for k in range(n_ticks + 1):
         jin = 0
         for l in range(w):  # each lane's measurement and its controller up to the inner model
-            if ACT[l] == 0:
+            if Z[Z_ACT * S + l] == 0.0:
                 continue
             i = b0 + l
             x = lane_get(B, S, R_X, l, xp)
@@ -220,52 +311,41 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
             slip = int(B[R_SLIP * S + l])
             C = plant.lane_consts(B, l, C0, P, i, B[R_UA * S + l])  # = consts(P[i], ua)
             aux = model.link(x, contact, C)
-            y = Y[l]
-            ym = YM[l]
-            ls = LS[l]
+            y = lane_row(Z, Z_Y, l, NY)
+            ym = lane_row(Z, Z_YM, l, NY)
+            ls = lane_row(Z, Z_LS, l, NLS)
             model.measure(x, contact, slip, C, aux, y)
-            sense(y, ym, SP[i], NOISE[i], k, ls[LS_THM_PREV], T)
+            sense(y, ym, lane_row(Z, Z_SP, l, NSP), NOISE[i], k, ls[LS_THM_PREV], T)
             ls[LS_THM_PREV] = ym[Y_THM]
-            jin = max(jin, control_begin(l, k, k * T, ym, CP[i], CSL[l], ROW[l], FB, U, fx, fC))
-        inner_lockstep(jin, w, FB, fC, fx, CSL, CNTF, evx)  # evx: empty, events only counted
+            jin = max(jin, control_begin(l, k, k * T, ym, lane_row(Z, Z_CP, l, NCPV),
+                                         lane_row(Z, Z_CS, l, NCSV), lane_row(Z, Z_ROW, l, NINTV),
+                                         FB, Z, fx, fC))
+        inner_lockstep(jin, w, FB, fC, fx, Z, CNTF, evx)  # evx: empty, events only counted
+        sample_end_lanes(k, w, T, n_ticks, div_angle, B, Z, FB, sig, xp, C0, P, b0, fx, fC)
         jmax = 0
-        for l in range(w):  # the rest of each lane's sample
-            if ACT[l] == 0:
+        for l in range(w):  # the lanes that end at this sample; the others' input jump
+            if Z[Z_ACT * S + l] == 0.0:
                 continue
             i = b0 + l
-            p = P[i]
-            x = lane_get(B, S, R_X, l, xp)
+            code = int(Z[Z_CODE * S + l])
             contact = int(B[R_CONTACT * S + l])
             slip = int(B[R_SLIP * S + l])
-            C = plant.lane_consts(B, l, C0, P, i, B[R_UA * S + l])
-            aux = model.link(x, contact, C)
-            y = Y[l]
-            ls = LS[l]
-            row = ROW[l]
-            u_new = control_end(l, k, k * T, YM[l], CP[i], CSL[l], row, FB, U, fx, fC)
-            code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, SP[i], ls, div_angle, sig,
-                                     row, MC[i], MA[i])
             if code == TICK_DIVERGED:
-                finish(INFO[i], XEND[i], STATUS_DIVERGED, k - 1, n_ticks, NEVA[l], contact,
-                        slip, x)
-                ACT[l] = 0
+                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_DIVERGED, k - 1, n_ticks, NEVA[l],
+                             contact, slip, lane_get(B, S, R_X, l, xp))
                 continue
             if code == TICK_LAST:
-                finish(INFO[i], XEND[i], STATUS_COMPLETED, n_ticks, n_ticks, NEVA[l],
-                        contact, slip, x)
-                ACT[l] = 0
+                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_COMPLETED, n_ticks, n_ticks,
+                             NEVA[l], contact, slip, lane_get(B, S, R_X, l, xp))
                 continue
             n_ev = NEVA[l]
             N0[l] = n_ev[0]
-            C = model.consts(p, ua)
-            new_slip = model.input_jump(x, contact, slip, C, aux)
+            new_slip = int(Z[Z_SLIP * S + l])
             if new_slip != slip:
                 B[R_SLIP * S + l] = new_slip
-                plant.record_event(k * T, EV_BREAKAWAY, x, EVT[l], EVC[l], evx, n_ev)
-            B[R_UA * S + l] = ua
-            lane_put(B, S, R_C, l, C)
+                plant.record_event(k * T, EV_BREAKAWAY, lane_get(B, S, R_X, l, xp), EVT[l],
+                                   EVC[l], evx, n_ev)
             CNT[l] = 0
-            B[R_RUN * S + l] = 1.0
             jmax = max(jmax, NSUB[i])
         if jmax == 0:
             break
@@ -290,13 +370,12 @@ def _ticks(b0, w, P, CP, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, MA,
                 continue
             i = b0 + l
             n_ev = NEVA[l]
-            metrics_events(MA[i], EVT[l], EVC[l], N0[l], n_ev[0])
+            metrics_events(lane_row(Z, Z_MA, l, NMA), EVT[l], EVC[l], N0[l], n_ev[0])
             n_ev[0] = 0
             if run < 0.0:
-                finish(INFO[i], XEND[i], STATUS_FAILED, k, n_ticks, n_ev,
-                        int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]),
-                        lane_get(B, S, R_X, l, xp))
-                ACT[l] = 0
+                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_FAILED, k, n_ticks, n_ev,
+                             int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]),
+                             lane_get(B, S, R_X, l, xp))
             B[R_RUN * S + l] = 0.0
 
 
@@ -321,7 +400,7 @@ def _constants_type():
 #: lane and sample). A model whose constants carry arrays (the beam) allocates them in
 #: the loop and keeps reference counting.
 NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
-ticks = njit(cache=True, _nrt=not NRT_FREE)(_ticks)
+ticks = njit(cache=True, _nrt=not NRT_FREE, error_model="numpy")(_ticks)
 
 
 @njit(cache=True, parallel=True)

@@ -71,47 +71,62 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
 @njit(cache=True, inline="always")
 def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
     """Accumulate sample k: desired and true tip angle θd, θt [rad], true force F_e [N],
-    command u and applied ua [V], λ̂ (NaN when the controller has none)."""
+    command u and applied ua [V], λ̂ (NaN when the controller has none).
+
+    Every slot is written once, as a select between its new and its old value (no store
+    under a branch: the lockstep batch's lane loop stays vectorisable)."""
     tol = 1e-6 * T
     track = (thd - tht) * _G
-    t_c = mc[M_TC]
-    if np.isnan(t_c):  # t_c = "contact": the windows follow the first contact (eq. 54)
-        t_contact = ma[A_TCONTACT]
-        free = np.isnan(t_contact)
-        if free or t <= t_contact + tol:
-            ma[A_POS] += track * track
-        if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
-            df = mc[M_FD] - fe
-            if free:
-                ma[A_FPEND] += df * df
-            else:
-                ma[A_FORCE] += df * df
-        if not free:
-            ma[A_FPEND] = 0.0  # the samples before the contact are not in the force window
-    else:
-        if t <= t_c + tol:
-            ma[A_POS] += track * track
-        if t >= mc[M_TP] - tol and t <= mc[M_TF] + tol:
-            df = mc[M_FD] - fe
-            ma[A_FORCE] += df * df
-    if t >= mc[M_TLAST] - tol and t <= mc[M_TF] + tol:
-        err = abs(fe - mc[M_FD])
-        if np.isnan(ma[A_FLAST]) or err > ma[A_FLAST]:
-            ma[A_FLAST] = err
-    if t <= mc[M_TF] + tol:
-        ma[A_U] += ua * ua
+    t_c, t_p, t_f, t_last, f_d, u_sat, lam_true = (mc[M_TC], mc[M_TP], mc[M_TF], mc[M_TLAST],
+                                                  mc[M_FD], mc[M_USAT], mc[M_LAM])
+    follow = np.isnan(t_c)  # t_c = "contact": the windows follow the first contact (eq. 54)
+    t_contact = ma[A_TCONTACT]
+    free = np.isnan(t_contact)
+    in_pos = (free | (t <= t_contact + tol)) if follow else t <= t_c + tol
+    in_force = (t >= t_p - tol) & (t <= t_f + tol)
+    df = f_d - fe
+    pos = ma[A_POS]
+    ma[A_POS] = pos + track * track if in_pos else pos
+    force = ma[A_FORCE]
+    ma[A_FORCE] = force + df * df if in_force & (not (follow & free)) else force
+    pend = ma[A_FPEND]
+    # the samples after t_p but before the contact are held, then dropped at the contact
+    pend = pend + df * df if in_force & follow & free else pend
+    ma[A_FPEND] = 0.0 if follow & (not free) else pend
+    err = abs(fe - f_d)
+    flast = ma[A_FLAST]
+    last = (t >= t_last - tol) & (t <= t_f + tol) & (np.isnan(flast) | (err > flast))
+    ma[A_FLAST] = err if last else flast
+    usum = ma[A_U]
+    ma[A_U] = usum + ua * ua if t <= t_f + tol else usum
     ma[A_UMAX] = max(ma[A_UMAX], abs(ua))
-    if t < mc[M_TF] - tol and abs(u) >= mc[M_USAT]:
-        ma[A_NSAT] += 1.0
-    if np.isnan(ma[A_TCONTACT]) or t < ma[A_TCONTACT]:
-        ma[A_FREEMAX] = max(ma[A_FREEMAX], abs(track))
-        ma[A_NFREE] += 1.0
+    nsat = ma[A_NSAT]
+    ma[A_NSAT] = nsat + 1.0 if (t < t_f - tol) & (abs(u) >= u_sat) else nsat
+    before = free | (t < t_contact)
+    fmax = ma[A_FREEMAX]
+    ma[A_FREEMAX] = max(fmax, abs(track)) if before else fmax
+    nfree = ma[A_NFREE]
+    ma[A_NFREE] = nfree + 1.0 if before else nfree
     ma[A_FFINAL] = fe
-    if not np.isnan(lam):
-        ma[A_LAMFINAL] = lam
-        if abs(lam - mc[M_LAM]) > LAMBDA_SETTLE_TOL:
-            ma[A_SETTLE] = (k + 1) * T  # settled, at the earliest, from the next sample on
+    has_lam = not np.isnan(lam)
+    lfin = ma[A_LAMFINAL]
+    ma[A_LAMFINAL] = lam if has_lam else lfin
+    settle = ma[A_SETTLE]
+    # settled, at the earliest, from the next sample on
+    ma[A_SETTLE] = (k + 1) * T if has_lam & (abs(lam - lam_true) > LAMBDA_SETTLE_TOL) \
+        else settle
     ma[A_NSAMPLES] += 1.0
+
+
+@njit(cache=True, inline="always")
+def internal_at(row, li):
+    """row[li], NaN when li < 0: a select over every slot, not a load at a computed index
+    (which would keep the lockstep batch's lane loop from vectorising)."""
+    v = np.nan
+    for m in range(len(row)):
+        r = row[m]
+        v = r if m == li else v
+    return v
 
 
 @njit(cache=True, inline="always")
@@ -119,8 +134,7 @@ def metrics_tick(ma, mc, k, t, T, y, u, ua, internals_row):
     """:func:`metrics_sample` in the kernel: θd from the configured trajectory, λ̂ from the
     controller's internals row."""
     thd, dthd, ddthd = trajectory(mc[M_TRAJ:M_TRAJ + NTRAJ], t)
-    li = int(mc[M_LAM_INDEX])
-    lam = internals_row[li] if li >= 0 else np.nan
+    lam = internal_at(internals_row, int(mc[M_LAM_INDEX]))
     metrics_sample(ma, mc, k, t, T, thd, y[Y_THT], y[Y_FE], u, ua, lam)
 
 

@@ -105,7 +105,14 @@ class PreparedBatch:
 
         model, nx, module, name = self.kernel_key
         step = getattr(importlib.import_module(module), name)
-        return lockstep_module(model_named(model), nx, step)
+        return lockstep_module(model_named(model), nx, step, self.lane_sizes)
+
+    @property
+    def lane_sizes(self) -> tuple[int, int, int, int]:
+        """(plant vector, controller parameters, controller state, internals) lengths: the
+        lockstep instance's block layout (:func:`flexarm.sim._codegen.lockstep_module`)."""
+        (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = self.arrays
+        return (P.shape[1], CP.shape[1], CS0.shape[1], int(n_int))
 
     def __len__(self) -> int:
         return self.arrays[0].shape[0]

@@ -25,7 +25,12 @@ def _kernel_entry(plant, controller, *, batch: bool):
     nx = initial_state(p, InitialState()).shape[0]
     step = type(controller).step_function
     if batch:
-        return lockstep_module(model_of(p), nx, step).lockstep_batch
+        from ..params import SimSettings
+
+        s = SimSettings()  # the vector lengths do not depend on the settings
+        sizes = (p.shape[0], len(controller.parameter_vector(plant, s)),
+                 len(controller.initial_state(plant, s)), max(1, len(controller.internal_names)))
+        return lockstep_module(model_of(p), nx, step, sizes).lockstep_batch
     return loop_module(model_of(p), nx, step).closed_loop
 
 
