@@ -9,11 +9,21 @@ It computes what :func:`flexarm.sim._loop.closed_loop_batch` (the per-variant re
 kernel) computes, bit for bit, in another order:
 
 * A block of W variants keeps its plant states and interval constants as structure of
-  arrays (``X[slot, lane]``, ``CS[slot, lane]``, :mod:`flexarm.sim._lanes`), its modes as
-  int arrays.
-* Each sample, every running lane does its scalar part — measure, sense, the controller's
-  step, saturation, divergence test, metrics, the input jump — through the same functions
-  as the reference loop (the controller is called per lane).
+  arrays (slot i of lane l at ``B[(r0 + i)·W + l]``, :mod:`flexarm.sim._lanes`), and every
+  other per-variant vector the sample touches — measurement, loop state, sensor, metric
+  configuration and accumulators, plant vector, the controller's parameters, state and
+  internals — the same way in the loop buffer Z, whose row offsets are compile-time
+  constants (:data:`SIZES`, an instance per vector lengths). B, Z and the controller's
+  inner buffer FB are flat views of one allocation. A lane sees each vector as a
+  :class:`~flexarm.sim._lanerow.LaneRow`, so the controller, the sensor and the metrics
+  run on it unchanged.
+* Each sample: the measurement, the sensor and the controller up to its inner model run
+  lane by lane; the inner model (APIDSMC's fictitious arm) advances for all lanes
+  together as the plant does (below); then the rest of the sample — the controller after
+  its inner model, hold, saturation, divergence test, metrics, input jump, the interval
+  constants at the held input — is one branch-free loop over the lanes
+  (:func:`sample_end_lanes`, vectorised by LLVM). The lanes that end at the sample are
+  finished in a scalar pass after it.
 * The plant then advances all lanes together, one RK4 sub-step at a time: one loop over
   the lanes (:func:`substep_lanes`, no branch that LLVM cannot turn into a select, so it
   vectorises) takes the sub-step with the model's own hooks and tests the model's event
