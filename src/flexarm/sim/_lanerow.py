@@ -1,18 +1,26 @@
-"""One lane's column of a block buffer, seen as a 1-D float array (the lockstep batch).
+"""Strided views of a block buffer, seen as 1-D float arrays (the lockstep batch).
 
 The lockstep kernel (:mod:`flexarm.sim._lockstep`) keeps each per-variant vector of a
 block — the controller's state and parameters, the plant vector, the measurement, the
 metric accumulators — as rows of one flat float buffer with the lane stride S (a
 compile-time constant, :data:`flexarm.sim._advance.LANES`): slot m of a vector that starts
-at row r0 is ``Z[(r0 + m)·S + l]`` for lane l. A :class:`LaneRow` is lane l's view of that
-vector: ``v[m]`` reads and ``v[m] = a`` writes that slot, ``v[a:b]`` is the view of slots
-a … b − 1, ``len(v)`` and ``v.shape`` are the vector's length. Code written for arrays —
-the controller's step, the sensor, the metrics — runs on it unchanged (numba compiles it
-for this type), and in a loop over lanes every access is to one buffer at offsets that
-differ by constants, so LLVM proves the lanes independent and vectorises the loop.
+at row r0 is ``Z[(r0 + m)·S + l]`` for lane l. A *lane row* (:func:`lane_row`) is lane l's
+view of that vector: ``v[m]`` reads and ``v[m] = a`` writes that slot, ``v[a:b]`` is the
+view of slots a … b − 1, ``len(v)`` and ``v.shape`` are the vector's length. Code written
+for arrays — the controller's step, the sensor, the metrics — runs on it unchanged (numba
+compiles it for this type), and in a loop over lanes every access is to one buffer at
+offsets that differ by constants, so LLVM proves the lanes independent and vectorises the
+loop.
 
-It holds a raw pointer to the buffer (no reference counting); it is made inside compiled
-code from a live buffer and never outlives it.
+A *flat view* (:func:`flat_view`, stride 1) is ``buf[start:]`` without numpy's slicing:
+the plant's, the loop's and the inner model's buffers of a block are flat views of one
+allocation at constant offsets, which LLVM sees as one object at constant distances (a
+lane loop over several separate arrays needs run-time alias checks, and past about a
+hundred accesses LLVM gives up vectorising; a numpy slice clamps its start to the length,
+which hides the distance).
+
+Both are one type, :class:`StridedView`, a raw pointer and a length (no reference
+counting): made inside compiled code from a live buffer, they never outlive it.
 """
 
 from __future__ import annotations
@@ -34,236 +42,153 @@ from numba.extending import (
 from ._advance import LANES
 
 
-class LaneRowType(types.Type):
-    def __init__(self):
-        super().__init__(name="LaneRow")
+class StridedView(types.Type):
+    """Slot m at ``ptr[m·stride]``: a lane row (stride LANES) or a flat view (stride 1)."""
+
+    def __init__(self, stride: int):
+        self.stride = stride
+        super().__init__(name=f"StridedView({stride})")
 
 
-lane_row_type = LaneRowType()
+lane_row_type = StridedView(LANES)
+flat_view_type = StridedView(1)
 
 
-@register_model(LaneRowType)
-class _LaneRowModel(models.StructModel):
+@register_model(StridedView)
+class _StridedViewModel(models.StructModel):
     def __init__(self, dmm, fe_type):
         members = [("ptr", types.CPointer(types.float64)), ("n", types.intp)]
         super().__init__(dmm, fe_type, members)
 
 
-make_attribute_wrapper(LaneRowType, "ptr", "ptr")
-make_attribute_wrapper(LaneRowType, "n", "n")
+make_attribute_wrapper(StridedView, "n", "n")
+
+
+def _is_buffer(t) -> bool:
+    return isinstance(t, types.Array) and t.dtype == types.float64 and t.ndim == 1
+
+
+def _slot_pointer(context, builder, base_type, base, index):
+    """The address of slot ``index`` of ``base`` (a 1-D float array or a StridedView)."""
+    if isinstance(base_type, StridedView):
+        ptr = cgutils.create_struct_proxy(base_type)(context, builder, value=base).ptr
+        index = builder.mul(index, ir.Constant(ir.IntType(64), base_type.stride))
+    else:
+        ptr = cgutils.create_struct_proxy(base_type)(context, builder, value=base).data
+    return builder.gep(ptr, [index], inbounds=True)
+
+
+def _view_intrinsic(result_type):
+    @intrinsic
+    def view(typingctx, base, start, n):
+        """The view (``result_type``) of n slots whose slot 0 is slot ``start`` of base."""
+        if not (_is_buffer(base) or isinstance(base, StridedView)):
+            return None
+        sig = result_type(base, types.intp, types.intp)
+
+        def codegen(context, builder, signature, args):
+            v = cgutils.create_struct_proxy(result_type)(context, builder)
+            v.ptr = _slot_pointer(context, builder, signature.args[0], args[0], args[1])
+            v.n = args[2]
+            return v._getvalue()
+
+        return sig, codegen
+
+    return view
+
+
+_lane_view = _view_intrinsic(lane_row_type)
+_flat_view = _view_intrinsic(flat_view_type)
 
 
 @intrinsic
-def _row_at(typingctx, buf, start, n):
-    """The LaneRow of ``n`` slots whose slot 0 is ``buf[start]`` (stride LANES)."""
-    if not (isinstance(buf, types.Array) and buf.dtype == types.float64 and buf.ndim == 1):
-        return None
-    sig = lane_row_type(buf, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        arr = cgutils.create_struct_proxy(signature.args[0])(context, builder, value=args[0])
-        row = cgutils.create_struct_proxy(signature.return_type)(context, builder)
-        row.ptr = builder.gep(arr.data, [args[1]], inbounds=True)
-        row.n = args[2]
-        return row._getvalue()
-
-    return sig, codegen
-
-
-@intrinsic
-def _shift(typingctx, row, start, n):
-    """The LaneRow of ``n`` slots from slot ``start`` of ``row``."""
-    if not isinstance(row, LaneRowType):
-        return None
-    sig = lane_row_type(row, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        src = cgutils.create_struct_proxy(lane_row_type)(context, builder, value=args[0])
-        off = builder.mul(args[1], ir.Constant(ir.IntType(64), LANES))
-        out = cgutils.create_struct_proxy(lane_row_type)(context, builder)
-        out.ptr = builder.gep(src.ptr, [off], inbounds=True)
-        out.n = args[2]
-        return out._getvalue()
-
-    return sig, codegen
-
-
-@intrinsic
-def _load(typingctx, row, m):
-    if not isinstance(row, LaneRowType):
-        return None
-    sig = types.float64(row, types.intp)
-
-    def codegen(context, builder, signature, args):
-        src = cgutils.create_struct_proxy(lane_row_type)(context, builder, value=args[0])
-        off = builder.mul(args[1], ir.Constant(ir.IntType(64), LANES))
-        return builder.load(builder.gep(src.ptr, [off], inbounds=True))
-
-    return sig, codegen
-
-
-@intrinsic
-def _store(typingctx, row, m, v):
-    if not isinstance(row, LaneRowType):
-        return None
-    sig = types.void(row, types.intp, types.float64)
-
-    def codegen(context, builder, signature, args):
-        src = cgutils.create_struct_proxy(lane_row_type)(context, builder, value=args[0])
-        off = builder.mul(args[1], ir.Constant(ir.IntType(64), LANES))
-        builder.store(args[2], builder.gep(src.ptr, [off], inbounds=True))
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@overload(operator.getitem)
-def _ov_getitem(row, m):
-    if not isinstance(row, LaneRowType):
-        return None
-    if isinstance(m, types.Integer):
-        def impl(row, m):
-            return _load(row, m)
-        return impl
-    if isinstance(m, types.SliceType):
-        def impl(row, m):
-            start = m.start if m.start >= 0 else 0
-            stop = min(m.stop, row.n)
-            return _shift(row, start, max(stop - start, 0))
-        return impl
-    return None
-
-
-@overload(operator.setitem)
-def _ov_setitem(row, m, v):
-    if not isinstance(row, LaneRowType) or not isinstance(m, types.Integer):
-        return None
-
-    def impl(row, m, v):
-        _store(row, m, float(v))
-    return impl
-
-
-@overload(len)
-def _ov_len(row):
-    if isinstance(row, LaneRowType):
-        return lambda row: row.n
-    return None
-
-
-@overload_attribute(LaneRowType, "shape")
-def _ov_shape(row):
-    return lambda row: (row.n,)
-
-
-# ---- a block's buffers as flat views of one allocation
-class FlatViewType(types.Type):
-    def __init__(self):
-        super().__init__(name="FlatView")
-
-
-flat_view_type = FlatViewType()
-
-
-@register_model(FlatViewType)
-class _FlatViewModel(models.StructModel):
-    def __init__(self, dmm, fe_type):
-        members = [("ptr", types.CPointer(types.float64))]
-        super().__init__(dmm, fe_type, members)
-
-
-@intrinsic
-def flat_view(typingctx, buf, start):
-    """``buf[start:]`` as a raw flat view (``v[m]`` is ``buf[start + m]``). Views of one
-    buffer at constant offsets are, for LLVM, one object at constant distances: a lane loop
-    over several of them needs no run-time alias checks (separate arrays would, and past
-    about a hundred accesses LLVM gives up vectorising; numpy slices clamp their start to
-    the length, which hides the distance)."""
-    if not (isinstance(buf, types.Array) and buf.dtype == types.float64 and buf.ndim == 1):
-        return None
-    sig = flat_view_type(buf, types.intp)
-
-    def codegen(context, builder, signature, args):
-        arr = cgutils.create_struct_proxy(signature.args[0])(context, builder, value=args[0])
-        v = cgutils.create_struct_proxy(flat_view_type)(context, builder)
-        v.ptr = builder.gep(arr.data, [args[1]], inbounds=True)
-        return v._getvalue()
-
-    return sig, codegen
-
-
-@intrinsic
-def _flat_row_at(typingctx, view, start, n):
-    if not isinstance(view, FlatViewType):
-        return None
-    sig = lane_row_type(view, types.intp, types.intp)
-
-    def codegen(context, builder, signature, args):
-        v = cgutils.create_struct_proxy(flat_view_type)(context, builder, value=args[0])
-        row = cgutils.create_struct_proxy(lane_row_type)(context, builder)
-        row.ptr = builder.gep(v.ptr, [args[1]], inbounds=True)
-        row.n = args[2]
-        return row._getvalue()
-
-    return sig, codegen
-
-
-@intrinsic
-def _flat_load(typingctx, view, m):
-    if not isinstance(view, FlatViewType):
+def _load(typingctx, view, m):
+    if not isinstance(view, StridedView):
         return None
     sig = types.float64(view, types.intp)
 
     def codegen(context, builder, signature, args):
-        v = cgutils.create_struct_proxy(flat_view_type)(context, builder, value=args[0])
-        return builder.load(builder.gep(v.ptr, [args[1]], inbounds=True))
+        return builder.load(_slot_pointer(context, builder, signature.args[0], *args))
 
     return sig, codegen
 
 
 @intrinsic
-def _flat_store(typingctx, view, m, x):
-    if not isinstance(view, FlatViewType):
+def _store(typingctx, view, m, x):
+    if not isinstance(view, StridedView):
         return None
     sig = types.void(view, types.intp, types.float64)
 
     def codegen(context, builder, signature, args):
-        v = cgutils.create_struct_proxy(flat_view_type)(context, builder, value=args[0])
-        builder.store(args[2], builder.gep(v.ptr, [args[1]], inbounds=True))
+        builder.store(args[2], _slot_pointer(context, builder, signature.args[0], args[0],
+                                             args[1]))
         return context.get_dummy_value()
 
     return sig, codegen
 
 
-@overload(operator.getitem)
-def _ov_flat_getitem(v, m):
-    if isinstance(v, FlatViewType) and isinstance(m, types.Integer):
-        return lambda v, m: _flat_load(v, m)
-    return None
-
-
-@overload(operator.setitem)
-def _ov_flat_setitem(v, m, x):
-    if isinstance(v, FlatViewType) and isinstance(m, types.Integer):
-        def impl(v, m, x):
-            _flat_store(v, m, float(x))
-        return impl
-    return None
-
-
 def lane_row(buf, r0, l, n):  # pragma: no cover - replaced in compiled code
-    """Lane l's view of the n-slot vector at row r0 of block buffer ``buf``."""
+    """Lane l's view of the n-slot vector at row r0 of block buffer ``buf`` (an array or a
+    flat view)."""
     raise NotImplementedError("lane_row is for compiled code")
+
+
+def flat_view(buf, start):  # pragma: no cover - replaced in compiled code
+    """``buf[start:]`` of a 1-D float array as a flat view (see the module docstring)."""
+    raise NotImplementedError("flat_view is for compiled code")
 
 
 @overload(lane_row, inline="always")
 def _ov_lane_row(buf, r0, l, n):
-    if isinstance(buf, FlatViewType):
-        def impl(buf, r0, l, n):
-            return _flat_row_at(buf, r0 * LANES + l, n)
-    else:
-        def impl(buf, r0, l, n):
-            return _row_at(buf, r0 * LANES + l, n)
+    def impl(buf, r0, l, n):
+        return _lane_view(buf, r0 * LANES + l, n)
     return impl
 
 
+@overload(flat_view, inline="always")
+def _ov_flat_view(buf, start):
+    if not _is_buffer(buf):
+        return None
+
+    def impl(buf, start):
+        return _flat_view(buf, start, buf.shape[0] - start)
+    return impl
+
+
+@overload(operator.getitem)
+def _ov_getitem(view, m):
+    if not isinstance(view, StridedView):
+        return None
+    if isinstance(m, types.Integer):
+        def impl(view, m):
+            return _load(view, m)
+        return impl
+    if isinstance(m, types.SliceType) and view.stride == LANES:
+        def impl(view, m):
+            start = m.start if m.start >= 0 else 0
+            stop = min(m.stop, view.n)
+            return _lane_view(view, start, max(stop - start, 0))
+        return impl
+    return None
+
+
+@overload(operator.setitem)
+def _ov_setitem(view, m, x):
+    if not isinstance(view, StridedView) or not isinstance(m, types.Integer):
+        return None
+
+    def impl(view, m, x):
+        _store(view, m, float(x))
+    return impl
+
+
+@overload(len)
+def _ov_len(view):
+    if isinstance(view, StridedView):
+        return lambda view: view.n
+    return None
+
+
+@overload_attribute(StridedView, "shape")
+def _ov_shape(view):
+    return lambda view: (view.n,)

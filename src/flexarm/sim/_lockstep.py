@@ -48,7 +48,7 @@ import numpy as np
 from numba import types
 
 from .._jit import njit, prange
-from ..plant.layout import EV_BREAKAWAY, NY, Y_THM
+from ..plant.layout import EV_BREAKAWAY, NP, NY, Y_THM
 from ._kernel import (
     LS_THM_PREV,
     NLS,
@@ -74,7 +74,7 @@ from ..control.basic import hold_step as controller_step
 
 #: lengths of the variants' plant vector, controller parameter and state vectors and
 #: internals row: compile-time constants of the block's layout (Z below)
-SIZES = (21, 1, 1, 1)
+SIZES = (NP, 1, 1, 1)
 # --- end of hooks ---
 
 from ..control.base import lane_form  # noqa: E402  (after the hooks block)
@@ -208,12 +208,8 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
     xp = plant.load(X0[b0])  # the state's type (a tuple of NX floats)
     C0 = model.consts(P[b0], 0.0)  # the constants' type
     fx, fC, FB0 = inner_prototypes(CP, CS0, b0)  # the controller's inner model, if any
-    # the plant's block buffer B, the loop's Z and the inner model's FB: flat views of one
-    # allocation at constant offsets (flexarm.sim._lanerow.flat_view)
-    nb = (R_C + float_slots(C0)) * S
-    BUF = np.zeros(nb + NZ * S + FB0.shape[0])
-    B = flat_view(BUF, 0)
-    Z = flat_view(BUF, nb)  # (FB, at nb + NZ·S, is set by the controller's lane form)
+    BUF = np.zeros(_plant_length(C0) + NZ * S + FB0.shape[0])
+    B, Z, _ = block_views(BUF, C0)  # (FB is set by the controller's lane form)
     CNT = np.zeros(w, dtype=np.int64)  # events located in the current interval
     CNTF = np.zeros(w, dtype=np.int64)  # events of the controller's inner model
     N0 = np.zeros(w, dtype=np.int64)
@@ -243,7 +239,22 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
         metrics_reset(lane_row(Z, Z_MA, l, NMA))
         Z[Z_ACT * S + l] = 1.0
     ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, FB0.shape[0])
+          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC)
+
+
+@njit(cache=True, inline="always")
+def _plant_length(C0):
+    """Length of the plant's rows B of a block buffer (state, mode, flags, constants)."""
+    return (R_C + float_slots(C0)) * LANES
+
+
+@njit(cache=True, inline="always")
+def block_views(BUF, C0):
+    """(B, Z, FB): the plant's, the loop's and the inner model's rows of block buffer BUF,
+    flat views at constant offsets (made in the function that uses them, so that LLVM sees
+    one object, :mod:`flexarm.sim._lanerow`)."""
+    nb = _plant_length(C0)
+    return flat_view(BUF, 0), flat_view(BUF, nb), flat_view(BUF, nb + NZ * LANES)
 
 
 @njit(cache=True, inline="always")
@@ -303,13 +314,10 @@ def sample_end_lanes(k, w, T, n_ticks, div_angle, B, Z, FB, sig, xp, C0, P, b0, 
 
 
 def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, nfb):
+           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC):
     """The samples of a block (arrays allocated by :func:`run_block`)."""
     S = LANES
-    nb = (R_C + float_slots(C0)) * S
-    B = flat_view(BUF, 0)
-    Z = flat_view(BUF, nb)
-    FB = flat_view(BUF, nb + NZ * S)
+    B, Z, FB = block_views(BUF, C0)
     for k in range(n_ticks + 1):
         jin = 0
         for l in range(w):  # each lane's measurement and its controller up to the inner model

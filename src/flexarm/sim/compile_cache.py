@@ -17,20 +17,18 @@ import os
 
 def _kernel_entry(plant, controller, *, batch: bool):
     """The numba dispatcher a run (or a lockstep batch) of ``plant`` + ``controller`` calls."""
+    if batch:  # the batch's own instance (its vector lengths: PreparedBatch.lane_sizes)
+        from ..params import SimSettings
+        from .batch import prepare_batch
+
+        return prepare_batch([plant], controller, SimSettings()).lockstep_kernel().lockstep_batch
     from ..params import InitialState
     from ..plant.model import initial_state, model_of, plant_vector
-    from ._codegen import lockstep_module, loop_module
+    from ._codegen import loop_module
 
     p = plant_vector(plant)
     nx = initial_state(p, InitialState()).shape[0]
     step = type(controller).step_function
-    if batch:
-        from ..params import SimSettings
-
-        s = SimSettings()  # the vector lengths do not depend on the settings
-        sizes = (p.shape[0], len(controller.parameter_vector(plant, s)),
-                 len(controller.initial_state(plant, s)), max(1, len(controller.internal_names)))
-        return lockstep_module(model_of(p), nx, step, sizes).lockstep_batch
     return loop_module(model_of(p), nx, step).closed_loop
 
 
