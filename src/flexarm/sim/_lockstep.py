@@ -272,15 +272,18 @@ def _finish_lane(Z, l, MA, i, INFO, XEND, status, last, n_ticks, n_ev, contact, 
     Z[Z_ACT * LANES + l] = 0.0
 
 
-@njit(cache=True, inline="always")
-def sample_end_lanes(k, w, T, n_ticks, div_angle, B, Z, FB, sig, xp, C0, P, b0, fx, fC):
+def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, fC):
     """The second half of sample k for lanes 0 .. w − 1 in one branch-free loop: the
     controller's step from its inner model's advanced state on, the hold, saturation and
     divergence test (:func:`flexarm.sim._kernel.tick_saturate`), the metrics, the input's
     jump (the slip mode after it into row Z_SLIP) and the interval constants at the held
     input. Lanes out of the loop compute too and are thrown away (their run flag is 0); the
-    tick code goes to row Z_CODE for :func:`ticks` to finish the lanes that end here."""
+    tick code goes to row Z_CODE for :func:`ticks` to finish the lanes that end here.
+
+    Compiled on its own (not inlined in :func:`ticks`: a third of the compile time), with
+    its buffers' views made here from BUF (:func:`block_views`)."""
     S = LANES
+    B, Z, FB = block_views(BUF, C0)
     for l in range(w):
         x = lane_get(B, S, R_X, l, xp)
         contact = int(B[R_CONTACT * S + l])
@@ -339,7 +342,7 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
                                          lane_row(Z, Z_CS, l, NCSV), lane_row(Z, Z_ROW, l, NINTV),
                                          FB, Z, fx, fC))
         inner_lockstep(jin, w, FB, fC, fx, Z, CNTF, evx)  # evx: empty, events only counted
-        sample_end_lanes(k, w, T, n_ticks, div_angle, B, Z, FB, sig, xp, C0, P, b0, fx, fC)
+        sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, fC)
         jmax = 0
         for l in range(w):  # the lanes that end at this sample; the others' input jump
             if Z[Z_ACT * S + l] == 0.0:
@@ -418,6 +421,7 @@ def _constants_type():
 #: lane and sample). A model whose constants carry arrays (the beam) allocates them in
 #: the loop and keeps reference counting.
 NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
+sample_end_lanes = njit(cache=True, _nrt=not NRT_FREE, error_model="numpy")(_sample_end_lanes)
 ticks = njit(cache=True, _nrt=not NRT_FREE, error_model="numpy")(_ticks)
 
 
