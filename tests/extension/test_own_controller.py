@@ -2,16 +2,18 @@
 and the registry by name (entry point), with no flexarm file edited."""
 
 import importlib.metadata as md
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from flexarm._jit import cache_dir
 from flexarm.control import registry
 from flexarm.params import SimSettings, plant_preset
 from flexarm.sim.batch import simulate_batch
 from flexarm.sim.engine import simulate
 
-from .my_controller import SetpointPD
+from .my_controller import SetpointPD, setpoint_pd_step
 
 SETTINGS = SimSettings(duration=1.5)
 
@@ -35,6 +37,8 @@ def test_own_controller_in_a_batch_matches_single_runs():
     for i in range(2):
         single = simulate(plants[i], ctrls[i], SETTINGS)
         np.testing.assert_array_equal(batch.final_state[i], single.final_state)
+    # compiled into flexarm's kernels, the step's cache went stale with flexarm's sources
+    assert Path(setpoint_pd_step.stats.cache_path).is_relative_to(cache_dir())
 
 
 def test_registered_by_entry_point(monkeypatch):

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+from flexarm._jit import call_compiled
 from flexarm.control.pd import PDController
 from flexarm.control.trajectory import RampTrajectory
 from flexarm.errors import ParameterError
@@ -51,11 +52,11 @@ def _raw(prep, kernel, lanes=None, parallel=True):
     args = (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA, INFO, XEND)
     if kernel == "reference":
         k = prep.kernel()
-        (k.closed_loop_batch if parallel else k.closed_loop_batch_serial)(*args)
+        call_compiled(k.closed_loop_batch if parallel else k.closed_loop_batch_serial, *args)
     else:
         k = prep.lockstep_kernel()
         lanes = k.LANES if lanes is None else lanes
-        (k.lockstep_batch if parallel else k.lockstep_batch_serial)(*args, lanes)
+        call_compiled(k.lockstep_batch if parallel else k.lockstep_batch_serial, *args, lanes)
     return MA, INFO, XEND
 
 

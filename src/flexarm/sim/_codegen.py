@@ -28,7 +28,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .._atomic import atomic_write
-from .._jit import generated_dir
+from .._jit import claim_module_caches, generated_dir
 from . import _advance as _advance_template
 from . import _lockstep as _lockstep_template
 from . import _loop as _loop_template
@@ -130,6 +130,7 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
     closed loop, the lockstep batch; ``sizes``: the lockstep's vector lengths, its
     ``SIZES``): the template itself for its own pair."""
     module, name = step_reference(step)
+    claim_module_caches(sys.modules[module])  # a user's step: its cache goes stale with ours
     sizes = None if sizes is None else tuple(int(v) for v in sizes)
     key = (stem, model.__name__, nx, module, name, sizes)
     if key in _INSTANCES:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import call_compiled
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
@@ -141,13 +142,18 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
                                  f"1 ≤ lanes ≤ {lock.LANES}")
 
         def batch_parallel(*a):
-            lock.lockstep_batch(*a, lanes)
+            call_compiled(lock.lockstep_batch, *a, lanes)
 
         def batch_serial(*a):
-            lock.lockstep_batch_serial(*a, lanes)
+            call_compiled(lock.lockstep_batch_serial, *a, lanes)
     else:
         ref = batch.kernel()
-        batch_parallel, batch_serial = ref.closed_loop_batch, ref.closed_loop_batch_serial
+
+        def batch_parallel(*a):
+            call_compiled(ref.closed_loop_batch, *a)
+
+        def batch_serial(*a):
+            call_compiled(ref.closed_loop_batch_serial, *a)
     nvar = P.shape[0]
     MA = np.zeros((nvar, NMA))
     INFO = np.zeros((nvar, NINFO), dtype=np.int64)

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from ..control.base import CompiledController, PythonStepper
+from .._jit import call_compiled
 from ..errors import ParameterError
 from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import read_common_slots
@@ -149,9 +150,9 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
         kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
-        kernel.closed_loop(p, x0, cp, cs, T, n, nsub, settings.divergence_angle,
-                           settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals,
-                           ev_t, ev_code, ev_x, True, info, x_end, every)
+        call_compiled(kernel.closed_loop, p, x0, cp, cs, T, n, nsub, settings.divergence_angle,
+                      settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals, ev_t,
+                      ev_code, ev_x, True, info, x_end, every)
     else:
         if compiled:
             stepper = controller.stepper(plant, settings)
