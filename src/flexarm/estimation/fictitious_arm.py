@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .._jit import njit
 from ..plant.lumped import consts_at, contact_matrix_inverse, contact_stiff_rate, link
 from ..plant.layout import P_C, P_L, P_M, P_TAU, P_VE
@@ -88,8 +90,9 @@ def fict_advance(f, thm0, thm1, T, C, nsub):
     """
     x, contact, n_ev = fict_start(f, thm0, thm1, T)
     none = f[0:0]  # no event log: the switches are only counted
-    x, contact, slip, aux, rc = advance_c(x, contact, 1, C, 0.0, T, nsub, none, none, none,
-                                          n_ev, FICT_MAX_SWITCHES)
+    # np.int64, not literals: advance_c is compiled once for the run and the lockstep batch
+    x, contact, slip, aux, rc = advance_c(x, contact, np.int64(1), C, 0.0, T, nsub, none, none,
+                                          none, n_ev, np.int64(FICT_MAX_SWITCHES))
     fict_store(f, x, contact)
     return -1 if rc else int(n_ev[1])
 

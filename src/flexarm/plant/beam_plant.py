@@ -205,17 +205,22 @@ def event_values(x, mode, u, p, g):
             g[EV_BREAKAWAY] = p[P_GC] - stick_margin(u, g0, p)
 
 
+#: the contact flags as int64 values, not literals: numba would compile link_state again,
+#: specialised, for each literal 0 or 1 passed to it
+ZERO, ONE = np.int64(0), np.int64(1)
+
+
 @njit(cache=True)
 def apply_event(ev, x, mode, u, p):
     """Switch the mode at an event; the state is continuous (θc is not a state here)."""
     js = X_ETA + 2 * n_coords(p)
     if ev == EV_CONTACT:
         mode[MODE_CONTACT] = 1
-        thc, dthc, fe, g0 = link_state(x, 1, p)
+        thc, dthc, fe, g0 = link_state(x, ONE, p)
         x[js] = thc - p[P_THE]
     elif ev == EV_SEPARATION:
         mode[MODE_CONTACT] = 0
-        thc, dthc, fe, g0 = link_state(x, 0, p)
+        thc, dthc, fe, g0 = link_state(x, ZERO, p)
         x[js] = thc - p[P_THE]  # the surface starts relaxing from the contact point
     elif ev == EV_STOP:
         x[X_DTHM] = 0.0
@@ -239,7 +244,7 @@ def initial_mode(x, p, mode):
     mode[MODE_CONTACT] = 0
     mode[MODE_SLIP] = 0
     js = X_ETA + 2 * n_coords(p)
-    thc, dthc, fe, g0 = link_state(x, 0, p)
+    thc, dthc, fe, g0 = link_state(x, ZERO, p)
     if thc >= p[P_THE] + x[js]:
         mode[MODE_CONTACT] = 1
         x[js] = thc - p[P_THE]
@@ -340,7 +345,7 @@ def events(x, contact, slip, C, aux):
 @njit(cache=True, inline="always")
 def reset(ev, x, contact, slip, C):
     xa, md = _load(x, contact, slip, C)
-    apply_event(ev, xa, md, C[1], C[0])
+    apply_event(np.int64(ev), xa, md, C[1], C[0])  # not a literal: one compile (ZERO below)
     return from_array(xa, x), md[MODE_CONTACT], md[MODE_SLIP]
 
 

@@ -13,6 +13,7 @@ the state at the event is the integrator's own state there, not an interpolation
 
 from __future__ import annotations
 
+import numpy as np
 from numba.extending import overload
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
@@ -258,7 +259,8 @@ def substep_located(B, l, C, t0, j, ev_t, ev_code, ev_x, n_ev, max_ev, xp):
     h = B[R_H * S + l]
     x, contact, slip, aux, rc = advance_c(
         lane_get(B, S, R_X, l, xp), int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]), C,
-        t0 + j * h, h, 1, ev_t, ev_code, ev_x, n_ev, max_ev)
+        t0 + j * h, h, np.int64(1), ev_t, ev_code, ev_x, n_ev, max_ev)  # not a literal 1:
+    # advance_c would be compiled again, specialised on it (also below and in its callers)
     lane_put(B, S, R_X, l, x)
     B[R_CONTACT * S + l] = contact
     B[R_SLIP * S + l] = slip

@@ -88,7 +88,6 @@ R_NS, R_H, R_FLAG, R_UA, R_C = plant.R_NS, plant.R_H, plant.R_FLAG, plant.R_UA, 
 #: the controller step's lane form (:class:`flexarm.control.base.LaneForm`), or None: a
 #: step without one runs whole, lane by lane (its inner advance, if any, inside it)
 LANE_FORM = lane_form(controller_step)
-NO_P = np.zeros((1, 1))  # the inner model's constants are its lanes' columns, not rebuilt
 
 if LANE_FORM is None:
     inner = plant
@@ -106,7 +105,7 @@ if LANE_FORM is None:
         return 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none):
+    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none, no_p, nev):
         """The controller's inner model, advanced for all lanes together: nothing here."""
         return
 
@@ -145,25 +144,34 @@ else:
         return nsub if go else 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none):
+    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none, no_p, nev):
         """The inner model of every lane that runs it, one sub-step at a time for all
         lanes together (:func:`flexarm.sim._advance.substep_lanes` of its advance); a lane
         whose event fires redoes that sub-step alone through the located path and is
-        marked failed (run flag −1) past the step's ``max_events`` events in the sample."""
+        marked failed (run flag −1) past the step's ``max_events`` events in the sample.
+
+        ``no_p`` (no rows: the inner model's constants are its lanes' columns, not rebuilt)
+        and ``nev`` (the lane's event counts, copied out of and back into its controller
+        state) are arrays of the types the plant's and the single run's calls pass, so
+        numba compiles ``substep_lanes`` and ``advance_c`` once for all of them."""
         S = inner.LANES
         for l in range(w):
             CNTF[l] = 0
         for j in range(jmax):
-            if inner.substep_lanes(j, w, FB, fC, NO_P, 0, fx) == 0:
+            if inner.substep_lanes(j, w, FB, fC, no_p, np.int64(0), fx) == 0:
                 continue
             for l in range(w):
                 if FB[inner.R_FLAG * S + l] == 0.0:
                     continue
                 n_ev = ctl_events(lane_row(Z, Z_CS, l, NCSV))
-                before = n_ev[0] + n_ev[1]
+                nev[0] = n_ev[0]
+                nev[1] = n_ev[1]
+                before = nev[0] + nev[1]
                 rc = inner.substep_located(FB, l, lane_get(FB, S, inner.R_C, l, fC), 0.0, j,
-                                           none, none, none, n_ev, INNER_MAX_EV - CNTF[l], fx)
-                CNTF[l] += int(n_ev[0] + n_ev[1] - before)
+                                           none, none, none, nev, INNER_MAX_EV - CNTF[l], fx)
+                CNTF[l] += int(nev[0] + nev[1] - before)
+                n_ev[0] = nev[0]
+                n_ev[1] = nev[1]
                 if rc:
                     FB[inner.R_RUN * S + l] = -1.0
 
@@ -219,6 +227,8 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
     EVC = np.zeros((w, max_ev + 2), dtype=np.int64)
     NEVA = np.zeros((w, 2), dtype=np.int64)
     evx = np.zeros(0)
+    no_p = np.zeros((0, 0))  # the inner model's advance: its arguments' types (inner_lockstep)
+    nev = np.zeros(2)
     sig = np.zeros((NSIG, 0))
     mode = np.zeros(2, dtype=np.int64)
     for l in range(w):
@@ -239,7 +249,7 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
         metrics_reset(lane_row(Z, Z_MA, l, NMA))
         Z[Z_ACT * S + l] = 1.0
     ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC)
+          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, no_p, nev)
 
 
 @njit(cache=True, inline="always")
@@ -317,7 +327,7 @@ def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, 
 
 
 def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC):
+           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, no_p, nev):
     """The samples of a block (arrays allocated by :func:`run_block`)."""
     S = LANES
     B, Z, FB = block_views(BUF, C0)
@@ -341,7 +351,7 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             jin = max(jin, control_begin(l, k, k * T, ym, lane_row(Z, Z_CP, l, NCPV),
                                          lane_row(Z, Z_CS, l, NCSV), lane_row(Z, Z_ROW, l, NINTV),
                                          FB, Z, fx, fC))
-        inner_lockstep(jin, w, FB, fC, fx, Z, CNTF, evx)  # evx: empty, events only counted
+        inner_lockstep(jin, w, FB, fC, fx, Z, CNTF, evx, no_p, nev)  # evx: empty, only counted
         sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, fC)
         jmax = 0
         for l in range(w):  # the lanes that end at this sample; the others' input jump

@@ -124,9 +124,11 @@ def run_variant(i, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOIS
     ev_code = np.zeros(max_ev + 2, dtype=np.int64)
     ev_x = np.zeros(0)
     cs = CS0[i].copy()
+    # np.bool_ / np.int64, not the literals False and 1: numba would compile closed_loop a
+    # second time, specialised on Literal[bool](False) and Literal[int](1), for the batch
     closed_loop(P[i], X0[i], CP[i], cs, T, n_ticks, NSUB[i], div_angle, max_ev, SP[i],
-                NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, ev_x, False, INFO[i],
-                XEND[i], 1)
+                NOISE[i], MC[i], MA[i], sig, internals, ev_t, ev_code, ev_x, np.bool_(False),
+                INFO[i], XEND[i], np.int64(1))
 
 
 @njit(cache=True, parallel=True)
@@ -138,7 +140,7 @@ def closed_loop_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, N
     of MA, INFO and XEND, so the result does not depend on the thread count.
     """
     for i in prange(P.shape[0]):
-        run_variant(i, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
+        run_variant(np.int64(i), P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
                     n_int, MA, INFO, XEND)
 
 
