@@ -1,7 +1,7 @@
 """Suite-wide set-up: the first compilation of the kernels most tests share, split over the
 pytest-xdist workers before they take tests.
 
-Compilation is most of the suite's time (a kernel takes 15 to 110 s, the suite's tests run
+Compilation is most of the suite's time (a kernel takes 10 to 70 s, the suite's tests run
 in seconds once it is cached). Left to the test order, both workers would start with tests
 that need the same few kernels and wait on each other's compilation (the compile lock,
 :func:`flexarm._jit.call_compiled`) while the other kernels wait. Here each worker first
@@ -39,11 +39,11 @@ def _pd(link_model: str | None, batch: bool = False):
 
 #: (seconds to compile, measured on the 2-core CI machine; what compiles it)
 SHARED_KERNELS = (
-    (110, lambda: _paper08(batch=True)),  # the studies', sweeps', Monte Carlo's, tuner's
-    (60, lambda: _paper08(batch=False)),  # every single paper-08 run
-    (45, lambda: _pd("beam", batch=True)),
-    (25, lambda: _pd("beam")),
-    (20, lambda: _pd(None)),
+    (66, lambda: _paper08(batch=True)),  # the studies', sweeps', Monte Carlo's, tuner's
+    (49, lambda: _pd("beam", batch=True)),
+    (38, lambda: _paper08(batch=False)),  # every single paper-08 run
+    (16, lambda: _pd("beam")),
+    (15, lambda: _pd(None)),
 )
 
 
