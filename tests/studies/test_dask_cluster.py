@@ -50,3 +50,17 @@ def test_local_cluster_of_processes(short_base):
     local = run_plan(plan).table
     remote = run_plan(plan, scheduler="local", workers=2).table
     pd.testing.assert_frame_equal(remote, local, check_exact=True)
+
+
+def test_failed_connect_leaves_dask_config_alone(short_base):
+    """A scheduler that cannot be reached is bad input, and changes nothing in the process:
+    a later dask computation (xarray writing a study's traces) still runs where it did."""
+    import dask
+
+    from flexarm.errors import ParameterError
+
+    plan = mc_plan(short_base, DISTS, samples=2, seed=1, chunk_size=2)
+    before = dask.config.get("scheduler", None)
+    with pytest.raises(ParameterError, match="cannot connect to a Dask scheduler"):
+        run_plan(plan, scheduler="bogus::")
+    assert dask.config.get("scheduler", None) == before

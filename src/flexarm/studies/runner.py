@@ -261,7 +261,7 @@ def _connect(scheduler, workers: int | None):
         n = workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":0")
-        client = Client(cluster)
+        client = Client(cluster, set_as_default=False)
 
         def cleanup():
             client.close()
@@ -271,7 +271,11 @@ def _connect(scheduler, workers: int | None):
         raise ParameterError(f"scheduler = {scheduler!r}: give a Dask scheduler address "
                              "(tcp://host:8786), 'local', or a distributed.Client")
     try:
-        client = Client(scheduler, timeout="20s")
+        # not set as dask's default: a client sets dask.config's scheduler before it
+        # connects and, when the connection fails, never restores it, so the next dask
+        # computation in the process (xarray's NetCDF writer) would go to that address;
+        # the chunks are submitted to this client explicitly anyway
+        client = Client(scheduler, timeout="20s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ParameterError(f"scheduler = {scheduler!r}: cannot connect to a Dask scheduler "
                              f"there ({exc}); give tcp://host:port or 'local'") from None
