@@ -104,18 +104,19 @@ def fastest_rate(p: np.ndarray) -> float:
 
 def _fastest_rate(p: np.ndarray) -> float:
     n = state_size(p)
+    f = compiled(p).rhs  # looked up once: it was half of a batch's preparation per variant
     rate = 0.0
     for contact in (0, 1):
         mode = np.array([contact, 1], dtype=np.int64)
         x = np.zeros(n)
         f0 = np.zeros(n)
-        rhs(x, mode, 0.0, p, f0)
+        f(x, mode, 0.0, p, f0)
         a = np.zeros((n, n))
         for j in range(n):
             xj = x.copy()
             xj[j] += 1e-7
             fj = np.zeros(n)
-            rhs(xj, mode, 0.0, p, fj)
+            f(xj, mode, 0.0, p, fj)
             a[:, j] = (fj - f0) / 1e-7
         rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
     return rate
