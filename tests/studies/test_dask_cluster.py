@@ -64,3 +64,21 @@ def test_failed_connect_leaves_dask_config_alone(short_base):
     with pytest.raises(ParameterError, match="cannot connect to a Dask scheduler"):
         run_plan(plan, scheduler="bogus::")
     assert dask.config.get("scheduler", None) == before
+
+
+def test_failed_connect_leaves_no_client_behind():
+    """The client that failed to connect is closed at once: the process exits cleanly, with
+    nothing on stderr (it used to wait 40 s at exit for a stopped event loop, then print a
+    TimeoutError from Client.__del__)."""
+    import subprocess
+    import sys
+
+    code = ("from flexarm.errors import ParameterError\n"
+            "from flexarm.studies.runner import _connect\n"
+            "try:\n    _connect('bogus::', None)\n"
+            "except ParameterError as exc:\n    print(exc)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "cannot connect to a Dask scheduler" in r.stdout
+    assert r.stderr == ""

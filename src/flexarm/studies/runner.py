@@ -32,6 +32,7 @@ is a row with status ``"invalid"`` and the error message.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import sys
@@ -270,6 +271,7 @@ def _connect(scheduler, workers: int | None):
     if not isinstance(scheduler, str) or not scheduler:
         raise ParameterError(f"scheduler = {scheduler!r}: give a Dask scheduler address "
                              "(tcp://host:8786), 'local', or a distributed.Client")
+    failure = None
     try:
         # not set as dask's default: a client sets dask.config's scheduler before it
         # connects and, when the connection fails, never restores it, so the next dask
@@ -277,8 +279,14 @@ def _connect(scheduler, workers: int | None):
         # the chunks are submitted to this client explicitly anyway
         client = Client(scheduler, timeout="20s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
+        failure = str(exc)
+    if failure is not None:
+        # the half-made client lived on in the exception's frames until the interpreter
+        # exited, where its __del__ waited 40 s for an event loop already stopped and
+        # printed a TimeoutError: collected now, it closes while its loop still runs
+        gc.collect()
         raise ParameterError(f"scheduler = {scheduler!r}: cannot connect to a Dask scheduler "
-                             f"there ({exc}); give tcp://host:port or 'local'") from None
+                             f"there ({failure}); give tcp://host:port or 'local'")
     return client, client.close
 
 def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
