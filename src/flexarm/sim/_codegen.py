@@ -130,11 +130,11 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
     closed loop, the lockstep batch; ``sizes``: the lockstep's vector lengths, its
     ``SIZES``): the template itself for its own pair."""
     module, name = step_reference(step)
-    claim_module_caches(sys.modules[module])  # a user's step: its cache goes stale with ours
     sizes = None if sizes is None else tuple(int(v) for v in sizes)
     key = (stem, model.__name__, nx, module, name, sizes)
     if key in _INSTANCES:
         return _INSTANCES[key]
+    claim_module_caches(sys.modules[module])  # a user's step: its cache goes stale with ours
     adv = advance_module(model, nx)
     if adv is _advance_template and step is template.controller_step and (
             sizes is None or sizes == template.SIZES):

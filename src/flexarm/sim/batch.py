@@ -140,20 +140,12 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
         if not (isinstance(lanes, int) and 1 <= lanes <= lock.LANES):
             raise ParameterError(f"simulate_batch: lanes = {lanes!r}; valid: an integer, "
                                  f"1 ≤ lanes ≤ {lock.LANES}")
-
-        def batch_parallel(*a):
-            call_compiled(lock.lockstep_batch, *a, lanes)
-
-        def batch_serial(*a):
-            call_compiled(lock.lockstep_batch_serial, *a, lanes)
+        entry = lock.lockstep_batch if parallel else lock.lockstep_batch_serial
+        extra = (lanes,)
     else:
         ref = batch.kernel()
-
-        def batch_parallel(*a):
-            call_compiled(ref.closed_loop_batch, *a)
-
-        def batch_serial(*a):
-            call_compiled(ref.closed_loop_batch_serial, *a)
+        entry = ref.closed_loop_batch if parallel else ref.closed_loop_batch_serial
+        extra = ()
     nvar = P.shape[0]
     MA = np.zeros((nvar, NMA))
     INFO = np.zeros((nvar, NINFO), dtype=np.int64)
@@ -165,15 +157,12 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
                                      f"1 ≤ threads ≤ {numba.config.NUMBA_NUM_THREADS}")
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        try:
-            batch_parallel(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA,
-                           INFO, XEND)
-        finally:
-            if threads is not None:
-                numba.set_num_threads(before)
-    else:
-        batch_serial(P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA, INFO,
-                     XEND)
+    try:
+        call_compiled(entry, P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA,
+                      INFO, XEND, *extra)
+    finally:
+        if parallel and threads is not None:
+            numba.set_num_threads(before)
     rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
     metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
     status = np.array(LABELS)[INFO[:, I_STATUS]]
