@@ -257,6 +257,7 @@ def _connect(scheduler, workers: int | None):
             f"scheduler = {scheduler!r} needs Dask: pip install 'flexarm[dask]' "
             "(dask[distributed])") from None
     if isinstance(scheduler, Client):
+        check_workers(scheduler)
         return scheduler, lambda: None
     if scheduler == "local":
         n = workers or os.cpu_count() or 1
@@ -267,6 +268,11 @@ def _connect(scheduler, workers: int | None):
         def cleanup():
             client.close()
             cluster.close()
+        try:
+            check_workers(client)
+        except BaseException:
+            cleanup()
+            raise
         return client, cleanup
     if not isinstance(scheduler, str) or not scheduler:
         raise ParameterError(f"scheduler = {scheduler!r}: give a Dask scheduler address "
@@ -287,7 +293,53 @@ def _connect(scheduler, workers: int | None):
         gc.collect()
         raise ParameterError(f"scheduler = {scheduler!r}: cannot connect to a Dask scheduler "
                              f"there ({failure}); give tcp://host:port or 'local'")
+    try:
+        check_workers(client)
+    except BaseException:
+        client.close()
+        raise
     return client, client.close
+
+#: how long a study waits for a cluster that has no worker yet (s)
+WORKER_WAIT = 60.0
+
+def check_workers(client) -> None:
+    """ParameterError unless the cluster has a worker, and every worker runs the flexarm
+    the client runs: the same version (distributed's own version report,
+    :meth:`distributed.Client.get_versions`) and the same sources (the hash naming the
+    compiled cache, :func:`flexarm._jit.source_hash`; an edited checkout keeps its version
+    number). A study never mixes rows of two codes, and a worker without flexarm is named
+    here, not in a pickling traceback of the first chunk."""
+    from .. import __version__
+
+    try:
+        client.wait_for_workers(1, timeout=WORKER_WAIT)
+    except (TimeoutError, OSError) as exc:
+        raise ParameterError(f"the Dask cluster at {client.scheduler.address} has no worker "
+                             f"after {WORKER_WAIT:g} s ({type(exc).__name__}): start "
+                             "workers ('dask worker ADDRESS') or use --scheduler local") from None
+    versions = client.get_versions(packages=["flexarm"])["workers"]
+    mine = __version__
+    for address, info in sorted(versions.items()):
+        theirs = ((info or {}).get("packages") or {}).get("flexarm")
+        if theirs is None:
+            raise ParameterError(f"Dask worker {address} has no flexarm installed (this client "
+                                 f"runs flexarm {mine}): install the same flexarm on every "
+                                 "worker")
+        if theirs != mine:
+            raise ParameterError(f"Dask worker {address} runs flexarm {theirs}, this client "
+                                 f"flexarm {mine}: install the same flexarm on every worker")
+    try:
+        hashes = client.run(_code_hash)
+    except Exception as exc:  # the worker cannot import flexarm, or its import fails
+        raise ParameterError(f"a Dask worker cannot run flexarm {mine} "
+                             f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}): "
+                             "install the same flexarm on every worker") from None
+    for address, theirs in sorted(hashes.items()):
+        if theirs != _code_hash():
+            raise ParameterError(f"Dask worker {address} runs flexarm {mine} from other "
+                                 f"sources (source hash {theirs}, this client's "
+                                 f"{_code_hash()}): install the same flexarm on every worker")
 
 def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
              scheduler=None, progress: bool = False) -> StudyResult:
@@ -377,7 +429,9 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
                                     traces=plan.traces, key=f"flexarm-{key}-chunk-{i}",
                                     pure=False)
                 futures[fut] = i
-            for fut in as_completed(list(futures)):
+            # this client's own loop: as_completed would otherwise look up dask's default
+            # client, and flexarm never makes one (no dask state of the process is touched)
+            for fut in as_completed(list(futures), loop=client.loop):
                 df, tr = fut.result()
                 finish(futures[fut], df, tr)
         else:
