@@ -95,3 +95,29 @@ def test_first_compilation_waits_for_the_lock_of_another_process(tmp_path, monke
     caller.join(timeout=120)
     assert out == [3.0] and len(kernel.signatures) == 1
     assert call_compiled(kernel, 2.0) == 4.0  # compiled: straight through
+
+
+def test_prune_removes_old_layouts_and_unused_keys(tmp_path, monkeypatch):
+    """An earlier flexarm's cache (keyed by a hash of all its sources) is removed; in this
+    layout, a key unused for PRUNE_AFTER_DAYS goes, a recent one stays."""
+    import os
+    import time
+
+    from flexarm import _jit
+
+    monkeypatch.setenv("FLEXARM_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    root = tmp_path / "flexarm-numba"
+    old_layout = root / "0123456789abcdef"
+    (old_layout / "generated").mkdir(parents=True)
+    stale, fresh = cache_dir() / "aaaaaaaaaaaaaaaa", cache_dir() / "bbbbbbbbbbbbbbbb"
+    for d in (stale, fresh):
+        d.mkdir(parents=True)
+        (d / ".used").touch()
+    now = time.time()
+    long_ago = now - (_jit.PRUNE_AFTER_DAYS + 1) * 86400
+    os.utime(stale / ".used", (long_ago, long_ago))
+    removed = _jit.prune_old_caches(now)
+    assert sorted(removed) == sorted([old_layout, stale])
+    assert not old_layout.exists() and not stale.exists() and fresh.is_dir()
+    assert (cache_dir() / "locks").parent.is_dir()  # this layout's directory itself stays

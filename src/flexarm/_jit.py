@@ -24,14 +24,34 @@ from types import ModuleType
 
 import numba
 from numba import njit, prange  # noqa: F401  (re-exported)
-from numba.core import caching
+
+from . import _numba_internals as internals
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
+
+#: The loops over a block's lanes that LLVM vectorises (the lockstep batch kernel,
+#: :mod:`flexarm.sim._lockstep` and :func:`flexarm.sim._advance.substep_lanes`): they need
+#: their callees' bodies in their own IR, so that the loop holds no call.
+LANE_LOOPS = frozenset({"substep_lanes", "_sample_end_lanes", "_ticks"})
+
+
+def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # noqa: N802 (an njit option value)
+    """numba inlining cost model (``njit(inline=INLINE_IN_LANES)``): inline the function's
+    IR into the lane loops (:data:`LANE_LOOPS`; callees of callees too, as their bodies
+    join the loop's IR) and nowhere else.
+
+    IR inlining costs numba's front end most of a kernel's compile time (each inlined body
+    is typed again at every call site) and buys the scalar loop nothing (LLVM inlines small
+    callees anyway): the single-run kernel calls compiled functions, each compiled and
+    cached once, while the lane loops get the bodies they vectorise."""
+    return caller_ir.func_id.func_qualname in LANE_LOOPS
 
 
 @lru_cache(maxsize=1)
 def source_hash() -> str:
-    """Hash of numba's version and every source file of the package."""
+    """Hash of numba's version and every source file of the package: the code that ran (a
+    study's manifest, a Dask worker's check). Compiled code is keyed finer
+    (:func:`file_key`)."""
     h = hashlib.sha256(numba.__version__.encode())
     for path in sorted(PACKAGE_ROOT.rglob("*.py")):
         h.update(path.relative_to(PACKAGE_ROOT).as_posix().encode())
@@ -49,14 +69,125 @@ def cache_base() -> Path:
     return Path(base)
 
 
+#: the cache layout's version: a directory of another layout under ``flexarm-numba`` is an
+#: earlier flexarm's, pruned (:func:`prune_old_caches`)
+LAYOUT = "v2"
+
+
 def cache_dir() -> Path:
-    """Where flexarm's compiled code is cached: ``<base>/flexarm-numba/<source hash>``."""
-    return cache_base() / "flexarm-numba" / source_hash()
+    """Where flexarm's compiled code is cached: ``<base>/flexarm-numba/v2-numba<version>``,
+    each source file's functions in a directory of their own below it (:func:`file_key`)."""
+    return cache_base() / "flexarm-numba" / f"{LAYOUT}-numba{numba.__version__}"
 
 
 def generated_dir() -> Path:
-    """Where the generated loop modules (:mod:`flexarm.sim._codegen`) are written."""
+    """Where the generated loop modules (:mod:`flexarm.sim._codegen`) are written (their
+    names hash their text; their compiled code is keyed like any file's)."""
     return cache_dir() / "generated"
+
+
+# ---- what a compiled function can read: its file and the files it imports, transitively
+def _module_file(name: str) -> Path | None:
+    """The file of module ``name`` when it is flexarm's or a generated one, else None."""
+    parts = name.split(".")
+    if parts[0] == "flexarm":
+        base = PACKAGE_ROOT.joinpath(*parts[1:])
+    elif len(parts) == 1 and name.startswith("_flexarm_"):
+        base = generated_dir() / name
+    else:
+        return None
+    if base.with_suffix(".py").is_file():
+        return base.with_suffix(".py")
+    if (base / "__init__.py").is_file():
+        return base / "__init__.py"
+    return None
+
+
+def _package_of(path: Path) -> list[str]:
+    if path.is_relative_to(PACKAGE_ROOT):
+        rel = path.relative_to(PACKAGE_ROOT).with_suffix("").parts
+        parts = ["flexarm", *rel]
+        return parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+    return []
+
+
+def _imports(path: Path) -> list[Path]:
+    """The flexarm (and generated) files that ``path``'s module-level statements import.
+
+    Only module-level imports count: a compiled function reads its module's globals, which
+    only those bind (an import inside a Python function is that function's business). For
+    ``from M import name`` the module M counts, and M.name when it is a module."""
+    import ast
+
+    tree = ast.parse(path.read_bytes())
+    package = _package_of(path)
+    names: list[str] = []
+
+    def visit(stmts):
+        for node in stmts:
+            if isinstance(node, ast.Import):
+                names.extend(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package[: len(package) - (node.level - 1)]
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module or ""
+                names.append(mod)
+                names.extend(f"{mod}.{a.name}" for a in node.names)
+            elif isinstance(node, (ast.If, ast.Try)):  # module-level blocks
+                visit(node.body)
+                visit(getattr(node, "orelse", []))
+                for h in getattr(node, "handlers", []):
+                    visit(h.body)
+                visit(getattr(node, "finalbody", []))
+
+    visit(tree.body)
+    found = []
+    for name in names:
+        f = _module_file(name)
+        if f is not None and f != path:
+            found.append(f)
+    return found
+
+
+_CLOSURES: dict[Path, frozenset[Path]] = {}
+
+
+def import_closure(path: Path) -> frozenset[Path]:
+    """``path`` and every flexarm (or generated) file it imports, transitively."""
+    path = Path(path).resolve()
+    if path in _CLOSURES:
+        return _CLOSURES[path]
+    seen = {path}
+    todo = [path]
+    while todo:
+        for f in _imports(todo.pop()):
+            f = f.resolve()
+            if f not in seen:
+                seen.add(f)
+                todo.append(f)
+    _CLOSURES[path] = frozenset(seen)
+    return _CLOSURES[path]
+
+
+@lru_cache(maxsize=None)
+def file_key(py_file: str) -> str:
+    """The cache key of the functions of ``py_file``: a hash of numba's version and of the
+    text of every file in its :func:`import_closure` (for a user's file that flexarm
+    compiles into its kernels, :func:`claim_module_caches`, also the loop templates'
+    closures: they compile it with their own types). Editing a file changes the key of the
+    files that import it, directly or not, and of no other."""
+    path = Path(py_file).resolve()
+    files = set(import_closure(path))
+    if path in _CLAIMED:
+        for template in ("sim/_loop.py", "sim/_lockstep.py"):
+            files |= import_closure(PACKAGE_ROOT / template)
+    h = hashlib.sha256(numba.__version__.encode())
+    for f in sorted(files):
+        h.update(str(f).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 #: files outside the package whose numba caches flexarm owns (:func:`claim_module_caches`)
@@ -107,13 +238,15 @@ def claim_module_caches(module: ModuleType) -> list[str]:
     return moved
 
 
-class FlexarmCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+class FlexarmCacheLocator(*internals.locator_bases()):
     """numba cache locator for flexarm's files: under :func:`cache_dir`, nothing else."""
 
     def __init__(self, py_func, py_file):
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
-        self._cache_path = str(cache_dir() / self.get_suitable_cache_subpath(py_file))
+        key_dir = cache_dir() / file_key(py_file)
+        _mark_used(key_dir)
+        self._cache_path = str(key_dir / self.get_suitable_cache_subpath(py_file))
 
     def get_cache_path(self):
         return self._cache_path
@@ -125,8 +258,63 @@ class FlexarmCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheL
         return super().from_function(py_func, py_file)
 
 
-if FlexarmCacheLocator not in caching.CacheImpl._locator_classes:
-    caching.CacheImpl._locator_classes.insert(0, FlexarmCacheLocator)
+internals.register_locator(FlexarmCacheLocator)
+
+
+# ---- pruning: directories of other layouts (earlier flexarm versions), and keys unused
+#: a key directory not used for this long is removed (another install may still use one)
+PRUNE_AFTER_DAYS = 30
+_USED: set[Path] = set()
+_PRUNED = False
+
+
+def _mark_used(key_dir: Path) -> None:
+    """Record (once per process) that ``key_dir`` is in use: its ``.used`` stamp is touched."""
+    if key_dir in _USED:
+        return
+    _USED.add(key_dir)
+    try:
+        key_dir.mkdir(parents=True, exist_ok=True)
+        (key_dir / ".used").touch()
+    except OSError:  # pragma: no cover - a read-only cache
+        pass
+
+
+def prune_old_caches(now: float | None = None) -> list[Path]:
+    """Remove cache directories of other layouts under ``<base>/flexarm-numba`` (an earlier
+    flexarm's, keyed by a hash of all its sources: ``flexarm-numba/<16 hex digits>``) and,
+    in this layout, key directories (of any numba version) unused for
+    :data:`PRUNE_AFTER_DAYS` days. Returns what was removed; errors are ignored (another
+    process may be pruning too)."""
+    import re
+    import shutil
+    import time
+
+    now = time.time() if now is None else now
+    root = cache_base() / "flexarm-numba"
+    removed: list[Path] = []
+    if not root.is_dir():
+        return removed
+    old = now - PRUNE_AFTER_DAYS * 86400.0
+    for d in root.iterdir():
+        if not d.is_dir():
+            continue
+        if re.fullmatch(r"[0-9a-f]{16}", d.name):  # the layout before v2
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+        elif d.name.startswith(f"{LAYOUT}-numba"):
+            for key in d.iterdir():
+                if not re.fullmatch(r"[0-9a-f]{16}", key.name) or key in _USED:
+                    continue
+                stamp = key / ".used"
+                try:
+                    last = stamp.stat().st_mtime if stamp.exists() else key.stat().st_mtime
+                except OSError:
+                    continue
+                if last < old:
+                    shutil.rmtree(key, ignore_errors=True)
+                    removed.append(key)
+    return removed
 
 
 def call_compiled(dispatcher, *args):
@@ -142,6 +330,11 @@ def call_compiled(dispatcher, *args):
     loses the sharing."""
     if not dispatcher.signatures:
         from filelock import FileLock
+
+        global _PRUNED
+        if not _PRUNED:  # a process that compiles anything tidies the cache once
+            _PRUNED = True
+            prune_old_caches()
 
         sig = tuple(numba.typeof(a) for a in args)
         name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"

@@ -14,7 +14,10 @@ from __future__ import annotations
 
 from numba import types
 from numba.extending import overload
-from numba.np.unsafe.ndarray import to_fixed_tuple
+
+from ._numba_internals import to_fixed_tuple as _fixed_tuple
+
+to_fixed_tuple = _fixed_tuple()
 
 
 def _compile(name: str, args: str, body: str):

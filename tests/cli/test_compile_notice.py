@@ -72,7 +72,19 @@ def test_on_a_terminal_without_v(cold, monkeypatch, capsys):
     monkeypatch.setattr(sys, "stderr", err)
     s = load_scenario("paper-08")
     _compile_notice(s, batch=True)
-    assert len(_lines(err.text)) == 1 and cold == [True]
+    # a small batch, the lockstep kernel not cached: the per-variant kernel (choose_kernel)
+    assert len(_lines(err.text)) == 1 and cold == ["reference"]
+
+
+def test_large_study_announces_the_lockstep_kernel(cold):
+    """A batch large enough to repay the lockstep kernel's compilation announces that one."""
+    from flexarm.cli._common import _compile_notice
+    from flexarm.sim import batch
+
+    s = load_scenario("paper-08")
+    runs = int(batch.LOCKSTEP_MIN_SIM_SECONDS / s.sim.duration)
+    _compile_notice(s, batch=True, runs=runs, verbose=True)
+    assert cold == ["lockstep"]
 
 
 def test_sweep_announces_the_batch_kernel(cold, tmp_path):
@@ -85,7 +97,7 @@ def test_sweep_announces_the_batch_kernel(cold, tmp_path):
                                    "plant.link.tip_mass=rel(5%)", "-n", "2", "-v", "--json",
                                    "-o", str(tmp_path / "mc")])
     assert res.exit_code == 0, res.output
-    assert cold == [True] and len(_lines(res.stderr)) == 1
+    assert cold == ["reference"] and len(_lines(res.stderr)) == 1
 
 
 _PROBE = ("import sys; from flexarm.io.scenario import load_scenario; "

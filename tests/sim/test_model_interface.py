@@ -39,8 +39,8 @@ def test_unknown_link_model_name_is_refused():
 
 def test_cache_is_keyed_by_source_under_numba_cache_dir(tmp_path):
     """With NUMBA_CACHE_DIR set, flexarm's code is cached under it, in a directory named by
-    the hash of flexarm's sources (so an edit cannot reuse stale machine code), and numba's
-    own setting is left alone for other libraries."""
+    the hash of the function's file and every flexarm file it imports (so an edit cannot
+    reuse stale machine code), and numba's own setting is left alone for other libraries."""
     code = textwrap.dedent("""
         import numba, sys
         from flexarm import _jit
@@ -50,14 +50,15 @@ def test_cache_is_keyed_by_source_under_numba_cache_dir(tmp_path):
         path = slip_direction.stats.cache_path
         print(path)
         print(numba.config.CACHE_DIR)
-        print(_jit.source_hash())
+        print(_jit.cache_dir() / _jit.file_key(slip_direction.py_func.__code__.co_filename))
     """)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     env.pop("FLEXARM_CACHE_DIR", None)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.split("\n")
-    path, numba_dir, digest = out[0], out[1], out[2]
-    assert path.startswith(str(tmp_path / "flexarm-numba" / digest))
+    path, numba_dir, key_dir = out[0], out[1], out[2]
+    assert key_dir.startswith(str(tmp_path / "flexarm-numba" / "v2-numba"))
+    assert path.startswith(key_dir)
     assert numba_dir == str(tmp_path)  # numba's own value, untouched by flexarm
 
 

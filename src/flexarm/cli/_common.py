@@ -90,11 +90,12 @@ def _output(path: Path | None, *, directory: bool = True, create: bool = True) -
 
 
 def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,
-                    batch: bool = False) -> None:
+                    batch: bool = False, runs: int = 2) -> None:
     """When the kernel scenario ``s`` needs is not in numba's cache yet, compile it now and
     say so on one stderr line with the time it took (``compiling the simulation kernel
     (first run only)… 31.2 s``): only on a terminal, or always with ``-v``; never on
-    stdout (``--json`` stays one object), never with ``-q``."""
+    stdout (``--json`` stays one object), never with ``-q``. ``batch``: the batch kernel
+    that :func:`flexarm.sim.batch.choose_kernel` picks for ``runs`` runs of ``s``."""
     import sys
     import time
 
@@ -102,6 +103,10 @@ def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,
         return
     from ..sim.compile_cache import compile_kernel, kernel_cached
 
+    if batch:
+        from ..sim.batch import choose_kernel
+
+        batch = choose_kernel(runs, s.sim.duration, s.plant, s.controller)
     if kernel_cached(s.plant, s.controller, batch=batch):
         return
     sys.stderr.write("compiling the simulation kernel (first run only)… ")

@@ -242,7 +242,8 @@ def register(app: typer.Typer) -> None:
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"sweep-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
-                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True,
+                                runs=len(plan.variants))
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet, f"sweep of {base.name} "
@@ -285,7 +286,8 @@ def register(app: typer.Typer) -> None:
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"mc-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
-                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True)
+                _compile_notice(base, verbose=verbose, quiet=quiet, batch=True,
+                                runs=len(plan.variants))
             result = run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
                               progress=_progress(quiet, as_json))
             _finish(result, result.summary(), as_json, quiet,

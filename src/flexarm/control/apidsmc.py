@@ -23,7 +23,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from ..estimation.fictitious_arm import (
     F_CONTACT,
     F_NEV,
@@ -123,7 +123,7 @@ def _sat(v):
     return min(max(v, -1.0), 1.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def block3_begin(T, pn, cs):
     """Block III before its fictitious arm moves: the cache at the current λ̂ (M⁻¹ of eq.
     13 and the sub-step count, recomputed when λ̂ moved). Returns (C3, nsub): the lumped
@@ -145,7 +145,7 @@ def block3_begin(T, pn, cs):
     return fict_consts(pn, lam, mi), int(cs[S_C_NSUB])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def block3_end(k, thm, gl_meas, T, pn, cp, cs, C3):
     """Block III after its fictitious arm moved over [t_{k−1}, t_k]: its outputs, then eq.
     (24). Returns (λ̂, θ̇c^f, F̂e, Γ_l^f)."""
@@ -162,7 +162,7 @@ def block3_end(k, thm, gl_meas, T, pn, cp, cs, C3):
     return lam, dthc_f, fe_f, gl_f
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def block2_impedance(t, force, lam, pn, cp, cs):
     """Block II: the target impedance (eq. 20) with k_p of eq. (23) turns θd(t) and the
     force into the reference θr = θd − ε. Its state: ε, ε̇ (S_EPS, S_DEPS), advanced here
@@ -177,14 +177,14 @@ def block2_impedance(t, force, lam, pn, cp, cs):
     return thd, thd - eps, dthd - deps, ddthd - ddeps, kp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def observer_estimate(sigma, cp, cs):
     """The disturbance observer's estimate ê = d̂ + (∂p/∂σ)σ (eq. 38); 0 when it is off."""
     e_hat = cs[S_DHAT] + cp[C_DPDS] * sigma
     return e_hat if cp[C_USE_DO] != 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs):
     """d̂ for the next sample, eq. (45) by forward Euler, with the applied voltage (kept
     when the observer is off)."""
@@ -193,7 +193,7 @@ def observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs):
     cs[S_DHAT] = moved if cp[C_USE_DO] != 0.0 else d_hat
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
     """Block IV: the adaptive PID sliding-mode law (eqs. 27, 35, 36, 39) with the observer
     (eqs. 38, 43, 45). Its state: E (S_E), K_P, K_I, K_D, and the observer's d̂.
@@ -244,7 +244,7 @@ def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
     return u, e, E, sigma, u_pid, u_s, u_n, e_hat
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def step_start(y, cp, cs):
     """The first sample: the fictitious arm starts at rest on the measured motor angle,
     the gains and λ̂ at their initial values."""
@@ -262,7 +262,7 @@ def step_start(y, cp, cs):
         cs[S_LAM] = cp[C_LAM0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def step_after_arm(k, t, y, cp, cs, out, C3):
     """The sample once Block III's fictitious arm has moved: the rest of Block III, then
     Blocks II → IV (+ observer); returns the commanded voltage."""
@@ -304,7 +304,7 @@ def apidsmc_step(k, t, y, cp, cs, out):
 
 # ---- the lane form of apidsmc_step (control.base.LaneForm): the same pieces, with the
 # fictitious arm's advance taken by the lockstep batch's lanes
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def lanes_begin(k, t, y, cp, cs):
     """:func:`apidsmc_step` up to the fictitious arm's advance: (go, x, contact, slip, C,
     nsub, dt) of the lumped model to advance over [0, dt] (go: k > 0)."""
@@ -320,13 +320,13 @@ def lanes_begin(k, t, y, cp, cs):
     return k > 0, x, contact, 1, C3, nsub, T
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def lanes_events(cs):
     """The fictitious arm's switch counters (zeroed by :func:`lanes_begin`)."""
     return cs[S_F + F_NEV:S_F + F_NEV + 2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def lanes_end(k, t, y, cp, cs, out, x, contact, slip, C3, failed):
     """:func:`apidsmc_step` from the fictitious arm's advance on (its state x, contact;
     ``failed``: it chattered).
@@ -344,7 +344,7 @@ apidsmc_step_lanes = LaneForm(advance=lumped_advance, begin=lanes_begin, events=
                               end=lanes_end, max_events=FICT_MAX_SWITCHES)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s, u_n, lam,
                     force, kp, f, gl_f):
     """The logged internals (:data:`INTERNALS`, in order), one store each (no loop over a

@@ -8,7 +8,7 @@ for its logged internals. It returns the commanded voltage (before saturation).
 
 from __future__ import annotations
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from ..plant.layout import Y_DTHM, Y_THM
 from .trajectory import NTRAJ, trajectory
 
@@ -19,19 +19,19 @@ PD_TRAJ = 2
 PD_NP = 2 + NTRAJ
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def hold_step(k, t, y, cp, cs, out):
     """u = cp[0] at every sample."""
     return cp[0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def tick_step(k, t, y, cp, cs, out):
     """u_k = cp[0]·k: the sample-and-hold convention test."""
     return cp[0] * k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def pd_step(k, t, y, cp, cs, out):
     """u = k_p (θd − θm) + k_d (θ̇d − θ̇m) on the motor angle."""
     thd, dthd, ddthd = trajectory(cp[PD_TRAJ:PD_TRAJ + NTRAJ], t)

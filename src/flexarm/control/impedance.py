@@ -7,11 +7,11 @@ k_p from eq. (23), k_d = k_p/3 and k_m = k_p/100 (Table II).
 
 from __future__ import annotations
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from ..errors import ParameterError
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def target_stiffness(force, ke, lam, l, theta_d, theta_e):
     """Eq. (23): k_p = F_d k_e λl / (k_e λl (θd − θe) − F_d) [N/rad]."""
     kel = ke * lam * l
@@ -30,13 +30,13 @@ def check_target_stiffness(force, ke, lam_min, l, theta_d, theta_e) -> None:
         )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def impedance_accel(eps, deps, force, kp, kd_ratio, km_ratio):
     """ε̈ from eq. (20) with k_d = kd_ratio·k_p, k_m = km_ratio·k_p."""
     return (force - kd_ratio * kp * deps - kp * eps) / (km_ratio * kp)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def impedance_advance(eps, deps, force, kp, kd_ratio, km_ratio, T, nsub):
     """Advance (ε, ε̇) over one sample with F̂e held (RK4, nsub sub-steps)."""
     h = T / nsub

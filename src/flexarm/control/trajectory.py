@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from .._validation import Frozen
 
 #: the most pieces a trajectory may have
@@ -30,7 +30,7 @@ NTRAJ = 1 + 4 * MAX_PIECES
 _D2R = math.pi / 180.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _later_piece(tr, i, t, piece):
     """``piece`` = (start, a, b, c, first) replaced by piece i when it exists and has
     started at t (a select, no branch)."""
@@ -38,24 +38,25 @@ def _later_piece(tr, i, t, piece):
     n, ts_i, a_i, b_i, c_i = tr[0], tr[1 + 4 * i], tr[2 + 4 * i], tr[3 + 4 * i], tr[4 + 4 * i]
     take = (i < n) & (t >= ts_i)  # every load before the selects: none under a branch
     return (ts_i if take else ts, a_i if take else a, b_i if take else b,
-            c_i if take else c, False if take else first)
+            c_i if take else c, np.bool_(False) if take else first)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def trajectory(tr, t):
     """(θd, θ̇d, θ̈d) at time t of the piecewise quadratic ``tr``.
 
     The piece is the last whose start is ≤ t (starts increase, :func:`from_pieces`),
     picked by selects over the MAX_PIECES slots, written out (no loop, no load at a
     computed index: in the lockstep batch's lane loop it vectorises)."""
-    piece = (tr[1], tr[2], tr[3], tr[4], True)  # first: t is in (or before) the first piece
-    piece = _later_piece(tr, 1, t, piece)
-    piece = _later_piece(tr, 2, t, piece)
-    piece = _later_piece(tr, 3, t, piece)
-    piece = _later_piece(tr, 4, t, piece)
-    piece = _later_piece(tr, 5, t, piece)
-    piece = _later_piece(tr, 6, t, piece)
-    piece = _later_piece(tr, 7, t, piece)
+    # np.int64 / np.bool_, not literals: each literal would be a specialisation of its own
+    piece = (tr[1], tr[2], tr[3], tr[4], np.bool_(True))  # first: t in (or before) piece 0
+    piece = _later_piece(tr, np.int64(1), t, piece)
+    piece = _later_piece(tr, np.int64(2), t, piece)
+    piece = _later_piece(tr, np.int64(3), t, piece)
+    piece = _later_piece(tr, np.int64(4), t, piece)
+    piece = _later_piece(tr, np.int64(5), t, piece)
+    piece = _later_piece(tr, np.int64(6), t, piece)
+    piece = _later_piece(tr, np.int64(7), t, piece)
     ts, a, b, c, first = piece
     before = first & (t < ts)  # before the first piece: its value at its start, at rest
     tau = t - ts

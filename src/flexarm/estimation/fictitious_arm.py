@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from ..plant.lumped import consts_at, contact_matrix_inverse, contact_stiff_rate, link
 from ..plant.layout import P_C, P_L, P_M, P_TAU, P_VE
 from ..sim._advance import advance_c
@@ -38,14 +38,14 @@ def fict_matrix_inverse(pn, lam):
     return contact_matrix_inverse(pn[P_M], pn[P_L], pn[P_C], pn[P_TAU], pn[P_VE], lam)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def fict_consts(pn, lam, mi):
     """The lumped model's interval constants for the nominal link at λ̂ (M⁻¹ = mi), its
     motor kinematic."""
-    return consts_at(pn, 0.0, lam, mi[0], mi[1], mi[2], mi[3], True)
+    return consts_at(pn, 0.0, lam, mi[0], mi[1], mi[2], mi[3], np.bool_(True))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def fict_outputs(f, thm, dthm, C):
     """(θ̈t^f, θ̇c^f, F̂e, Γ_l^f) at motor angle/rate (θm, θ̇m)."""
     contact = 1 if f[F_CONTACT] > 0.5 else 0
@@ -59,7 +59,7 @@ def fict_substeps(pn, lam, T, mi):
     return min(max(n, 1), FICT_MAX_SUBSTEPS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def fict_start(f, thm0, thm1, T):
     """The fictitious arm as the lumped model's (state, contact) at the start of a sample,
     its motor driven at the constant rate (thm1 − thm0)/T from thm0; its switch counters
@@ -72,7 +72,7 @@ def fict_start(f, thm0, thm1, T):
     return x, contact, n_ev
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def fict_store(f, x, contact):
     """The lumped model's (state, contact) back into the fictitious arm's slots of f."""
     for i in range(6):

@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from .._tuples import from_array, into_array
 from .layout import (
     B_EI,
@@ -109,13 +109,13 @@ X_ETA = 2  # η_i at 2 + i, η̇_i at 2 + r + i, s at 2 + 2r
 
 
 # --------------------------------------------------------------------------- compiled core
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def n_coords(p):
     """r, the number of modal coordinates."""
     return int(p[NP + B_NR])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _arr(p, j, r):
     """Start index in p of tail array j (BA_*)."""
     return NP + NBH + j * r
@@ -152,7 +152,7 @@ def link_state(x, contact, p):
     return thc, dthc, fe, g0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _motor_accel(u, dthm, g0, slip, p):
     """θ̈m: (J n² + J_eff) θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ₀ (0 while stuck)."""
     if slip == 0:
@@ -231,7 +231,7 @@ def apply_event(ev, x, mode, u, p):
         mode[MODE_SLIP] = _sign(p[P_K] * p[P_N] * u - g0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def stuck_load_torque(x, contact, p):
     """Γ₀, the torque the beam puts on a stuck hub (the load side of the stick test)."""
     thc, dthc, fe, g0 = link_state(x, contact, p)
@@ -303,14 +303,14 @@ KIND = PLANT_BEAM
 EVENTS, EVENT_TOL = lumped_events.EVENTS, lumped_events.EVENT_TOL  # the common event table
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def consts(p, u):
     """Hook: (p, u, state scratch, rate scratch, mode scratch, event scratch)."""
     n = state_size(p)
     return p, u, np.empty(n), np.empty(n), np.zeros(2, dtype=np.int64), np.empty(NEV)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _load(x, contact, slip, C):
     xa = C[2]
     into_array(x, xa)
@@ -320,21 +320,21 @@ def _load(x, contact, slip, C):
     return xa, md
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def link(x, contact, C):
     """Hook: (θc, θ̇c, F_e, Γ₀) of :func:`link_state`."""
     xa, md = _load(x, contact, 0, C)
     return link_state(xa, contact, C[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def deriv(x, contact, slip, C, aux):
     xa, md = _load(x, contact, slip, C)
     rhs(xa, md, C[1], C[0], C[3])
     return from_array(C[3], x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def events(x, contact, slip, C, aux):
     xa, md = _load(x, contact, slip, C)
     g = C[5]
@@ -342,14 +342,14 @@ def events(x, contact, slip, C, aux):
     return g[0], g[1], g[2], g[3]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def reset(ev, x, contact, slip, C):
     xa, md = _load(x, contact, slip, C)
     apply_event(np.int64(ev), xa, md, C[1], C[0])  # not a literal: one compile (ZERO below)
     return from_array(xa, x), md[MODE_CONTACT], md[MODE_SLIP]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def input_jump(x, contact, slip, C, aux):
     """Hook: slip mode at a sample instant (the lumped plant's stick law on Γ₀)."""
     p = C[0]
@@ -360,7 +360,7 @@ def input_jump(x, contact, slip, C, aux):
     return stuck_slip(p[P_K] * p[P_N] * C[1], aux[3], p[P_GC], p[P_STICK_LAW])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def measure(x, contact, slip, C, aux, y):
     xa, md = _load(x, contact, slip, C)
     outputs(xa, md, C[0], y)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from . import lumped
 from .layout import MODE_CONTACT, MODE_SLIP, PLANT_INTEGRATOR
 
@@ -19,37 +19,37 @@ NX = 6
 EVENTS, EVENT_TOL, NEV = lumped.EVENTS, lumped.EVENT_TOL, lumped.NEV
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def consts(p, u):
     return (u,)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def link(x, contact, C):
     return 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def deriv(x, contact, slip, C, aux):
     return C[0], 0.0, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def events(x, contact, slip, C, aux):
     return 1.0, 1.0, 1.0, 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def reset(ev, x, contact, slip, C):
     return x, contact, slip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def input_jump(x, contact, slip, C, aux):
     return slip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def measure(x, contact, slip, C, aux, y):
     """The lumped model's measurement with no link: θ̇c, F_e and Γ_l are zero (aux)."""
     lumped.measure(x, contact, slip, C, aux, y)

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
 from .layout import (
     EV_BREAKAWAY,
     EV_CONTACT,
@@ -130,7 +130,7 @@ C_KINEMATIC = 24  # 1: θm driven at the constant rate x[1] (Block III's fictiti
 
 
 # --------------------------------------------------------------------------- constants
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def contact_matrix_inverse(m, l, c, tau, ve, lam):
     """M⁻¹ of eq. (13) (with the Kelvin–Voigt term), entries (i11, i12, i21, i22).
 
@@ -145,7 +145,7 @@ def contact_matrix_inverse(m, l, c, tau, ve, lam):
     return m22 / det, -m12 / det, -m21 / det, m11 / det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def consts_at(p, u, lam, i11, i12, i21, i22, kinematic):
     """The constants of one hold interval at contact ratio λ with M⁻¹ = (i11 … i22) given.
 
@@ -167,14 +167,14 @@ def consts_at(p, u, lam, i11, i12, i21, i22, kinematic):
             p[P_BILATERAL], p[P_STICK_LAW], 1.0 if kinematic else 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def consts(p, u):
     """Hook: the constants of a hold interval with input u (the plant's own λ and M⁻¹)."""
-    return consts_at(p, u, p[P_LAM], p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22], False)
+    return consts_at(p, u, p[P_LAM], p[P_MI11], p[P_MI12], p[P_MI21], p[P_MI22], np.bool_(False))
 
 
 # --------------------------------------------------------------------------- the model
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def link(x, contact, C):
     """Hook: (θ̈t, θ̇c, F_e, Γ_l) of the link in its contact mode.
 
@@ -207,7 +207,7 @@ def link(x, contact, C):
     return ddtht, dthc, 0.0, gl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def motor_accel_c(dthm, gl, slip, C):
     """θ̈m from eq. (18): J n² θ̈m = K n u − v n² θ̇m − Γ_c·slip − Γ_l (0 while stuck)."""
     if slip == 0 or C[C_KINEMATIC] != 0.0:
@@ -215,7 +215,7 @@ def motor_accel_c(dthm, gl, slip, C):
     return (C[C_DRIVE] - C[C_VN2] * dthm - C[C_GC] * slip - gl) / C[C_JN2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def deriv(x, contact, slip, C, aux):
     """Hook: ẋ from the state and the link outputs ``aux`` = :func:`link` (x, contact, C)."""
     ddtht, dthc, fe, gl = aux
@@ -229,12 +229,12 @@ def deriv(x, contact, slip, C, aux):
     return d0, d1, x[3], ddtht, dthc, d5
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _sign(v):
     return 1 if v >= 0.0 else -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def stick_margin_c(drive, gl, law):
     """Torque the friction must hold for the motor to stay stuck (load side) [N·m], ≥ 0.
 
@@ -248,7 +248,7 @@ def stick_margin_c(drive, gl, law):
     return net
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def stuck_slip(drive, gl, gc, law):
     """Mode a motor at rest takes: 0 (stuck) or the sign of its net torque K n u − Γ_l."""
     if stick_margin_c(drive, gl, law) <= gc:
@@ -256,7 +256,7 @@ def stuck_slip(drive, gl, gc, law):
     return _sign(drive - gl)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def events(x, contact, slip, C, aux):
     """Hook: the event functions (fire on > 0 → ≤ 0; inactive ones hold +1).
 
@@ -281,7 +281,7 @@ def events(x, contact, slip, C, aux):
     return g0, g1, g2, g3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def reset(ev, x, contact, slip, C):
     """Hook: (x, contact, slip) after event ``ev``; θm, θt and θc stay continuous."""
     x0, x1, x2, x3, x4, x5 = x
@@ -304,7 +304,7 @@ def reset(ev, x, contact, slip, C):
     return (x0, x1, x2, x3, x4, x5), contact, slip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def input_jump(x, contact, slip, C, aux):
     """Hook: the slip mode at a sample instant, the new input held (a stuck motor may break
     away); without friction the motor is never stuck."""
@@ -315,7 +315,7 @@ def input_jump(x, contact, slip, C, aux):
     return stuck_slip(C[C_DRIVE], aux[3], C[C_GC], C[C_STICK_LAW])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def write_measurement(y, thm, dthm, tht, dtht, thc, dthc, fe, gl, contact, slip):
     """The measurement vector y (layout ``Y_*``), for every link model."""
     y[Y_THM] = thm
@@ -330,7 +330,7 @@ def write_measurement(y, thm, dthm, tht, dtht, thc, dthc, fe, gl, contact, slip)
     y[Y_SLIP] = slip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def measure(x, contact, slip, C, aux, y):
     """Hook: the true plant signals (θm, θ̇m, θt, θ̇t, θc, θ̇c, F_e, Γ_l, contact, slip)."""
     write_measurement(y, x[0], x[1], x[2], x[3], x[4], aux[1], aux[2], aux[3], contact, slip)
@@ -350,12 +350,12 @@ def initial_mode(x, p, mode):
 
 
 # ------------------------------------------------- array forms (wrappers of the hooks)
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def _tuple(x):
     return x[0], x[1], x[2], x[3], x[4], x[5]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def free_shape_angle(thm, tht, lam):
     """θc of the unloaded point λl: θm + λ(3 − λ)/2 · (θt − θm) (static cantilever shape)."""
     return thm + 0.5 * lam * (3.0 - lam) * (tht - thm)
@@ -374,7 +374,7 @@ def link_contact(thm, dthm, tht, dtht, thc, m, l, c, tau, ke, ve, the, lam):
     p[P_M], p[P_L], p[P_C], p[P_TAU], p[P_KE], p[P_VE], p[P_THE], p[P_N] = (
         m, l, c, tau, ke, ve, the, 1.0)
     i11, i12, i21, i22 = contact_matrix_inverse(m, l, c, tau, ve, lam)
-    C = consts_at(p, 0.0, lam, i11, i12, i21, i22, False)
+    C = consts_at(p, 0.0, lam, i11, i12, i21, i22, np.bool_(False))
     return link((thm, dthm, tht, dtht, thc, 0.0), 1, C)
 
 

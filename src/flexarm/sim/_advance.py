@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 from numba.extending import overload
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from .._jit import njit
+from .. import _numba_internals
+from .._jit import INLINE_IN_LANES, njit
 from .._tuples import axpy, into_array, rk4_sum
 from ..plant.layout import MODE_CONTACT, MODE_SLIP
 from ._lanes import float_count, lane_get, lane_put, lane_select
+
+to_fixed_tuple = _numba_internals.to_fixed_tuple()
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from ..plant import lumped as model
@@ -34,7 +36,7 @@ EVENT_TOL = model.EVENT_TOL
 EVENT_TIME_TOL = 1e-13
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def record_event(t, code, x, ev_t, ev_code, ev_x, n_ev):
     """Append event ``code`` at time t with state x to the log at index n_ev[0]; an event
     beyond the log's capacity len(ev_t) is counted in n_ev[1]. ``ev_x`` holds the states
@@ -52,7 +54,7 @@ def record_event(t, code, x, ev_t, ev_code, ev_x, n_ev):
         n_ev[1] += 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def illinois(lo, hi, g_lo, g_hi, side, tm, gm):
     """One Illinois update of the bracket [lo, hi] with g(tm) = gm; returns it and whether
     gm is exactly zero (the event time is found)."""
@@ -71,7 +73,7 @@ def illinois(lo, hi, g_lo, g_hi, side, tm, gm):
     return lo, hi, g_lo, g_hi, side, gm == 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def rk4(x, a, contact, slip, C, h):
     """One classical RK4 step of length h from x, its first stage a = f(x) given."""
     hh = 0.5 * h
@@ -89,7 +91,7 @@ def locate(ev, x, a, contact, slip, C, h, g_lo, g_hi):
     """Step length in (0, h] at which event ``ev`` fires (the 'after' end of the bracket)."""
     lo = 0.0
     hi = h
-    side = 0
+    side = np.int64(0)  # not a literal 0: illinois would be compiled for it as well
     for _ in range(100):
         if hi - lo <= EVENT_TIME_TOL:
             break
@@ -127,7 +129,7 @@ def advance_c(x, contact, slip, C, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_
             y = rk4(x, a, contact, slip, C, rem)
             aux_y = model.link(y, contact, C)
             g1 = model.events(y, contact, slip, C, aux_y)
-            first = -1
+            first = np.int64(-1)
             tfirst = rem
             for i in range(NEV):
                 ga = g0[i]
@@ -151,8 +153,9 @@ def advance_c(x, contact, slip, C, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_
                 break
             if tfirst > 0.0:
                 x = rk4(x, a, contact, slip, C, tfirst)
-            record_event(ta + done + tfirst, first, x, ev_t, ev_code, ev_x, n_ev)
-            x, contact, slip = model.reset(first, x, contact, slip, C)
+            ev = np.int64(first)  # int64 on every path (never Literal[int](-1))
+            record_event(ta + done + tfirst, ev, x, ev_t, ev_code, ev_x, n_ev)
+            x, contact, slip = model.reset(ev, x, contact, slip, C)
             aux = model.link(x, contact, C)
             g0 = model.events(x, contact, slip, C, aux)
             a = model.deriv(x, contact, slip, C, aux)
@@ -205,7 +208,7 @@ def _ov_lane_consts(B, l, proto, P, i, u):
     return impl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def fires(g0, g1):
     """Whether any event fires over a step with event functions g0 at its start and g1 at
     its end: the firing rule of :func:`advance_c`, without branches."""
@@ -249,7 +252,7 @@ def substep_lanes(j, w, B, C0, P, b0, xp):
     return n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def substep_located(B, l, C, t0, j, ev_t, ev_code, ev_x, n_ev, max_ev, xp):
     """Sub-step j of lane l alone, through the scalar located-event path: :func:`advance_c`
     over exactly [t0 + j·h, t0 + (j + 1)·h] (one sub-step of length h, the very
@@ -268,7 +271,7 @@ def substep_located(B, l, C, t0, j, ev_t, ev_code, ev_x, n_ev, max_ev, xp):
 
 
 # ------------------------------------------------------------ array forms (Python side)
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES)
 def load(x):
     """The state tuple of array x."""
     return to_fixed_tuple(x, NX)

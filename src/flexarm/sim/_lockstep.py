@@ -48,6 +48,7 @@ import numpy as np
 from numba import types
 
 from .._jit import njit, prange
+from .._numba_internals import nrt_option
 from ..plant.layout import EV_BREAKAWAY, NP, NY, Y_THM
 from ._kernel import (
     LS_THM_PREV,
@@ -374,7 +375,7 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             new_slip = int(Z[Z_SLIP * S + l])
             if new_slip != slip:
                 B[R_SLIP * S + l] = new_slip
-                plant.record_event(k * T, EV_BREAKAWAY, lane_get(B, S, R_X, l, xp), EVT[l],
+                plant.record_event(k * T, np.int64(EV_BREAKAWAY), lane_get(B, S, R_X, l, xp), EVT[l],
                                    EVC[l], evx, n_ev)
             CNT[l] = 0
             jmax = max(jmax, NSUB[i])
@@ -431,8 +432,9 @@ def _constants_type():
 #: lane and sample). A model whose constants carry arrays (the beam) allocates them in
 #: the loop and keeps reference counting.
 NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
-sample_end_lanes = njit(cache=True, _nrt=not NRT_FREE, error_model="numpy")(_sample_end_lanes)
-ticks = njit(cache=True, _nrt=not NRT_FREE, error_model="numpy")(_ticks)
+sample_end_lanes = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy")(
+    _sample_end_lanes)
+ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy")(_ticks)
 
 
 @njit(cache=True, parallel=True)

@@ -99,7 +99,7 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
         new_slip = model.input_jump(x, contact, slip, C, aux)
         if new_slip != slip:
             slip = new_slip
-            plant.record_event(k * T, EV_BREAKAWAY, x, ev_t, ev_code, ev_x, n_ev)
+            plant.record_event(k * T, np.int64(EV_BREAKAWAY), x, ev_t, ev_code, ev_x, n_ev)
         x, contact, slip, aux, rc = plant.advance_c(x, contact, slip, C, k * T, T, nsub, ev_t,
                                                     ev_code, ev_x, n_ev, max_ev)
         metrics_events(ma, ev_t, ev_code, n0, n_ev[0])

@@ -54,7 +54,7 @@ class BatchResult:
 def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
                    initials=None, sensors=None, metric_windows=(3.0, 4.5),
                    parallel: bool = True, threads: int | None = None,
-                   kernel: str = "lockstep", lanes: int | None = None) -> BatchResult:
+                   kernel: str = "auto", lanes: int | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
     All controllers must be compiled controllers with one step function (their vectors may differ:
@@ -65,7 +65,8 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     threads); ``threads`` caps numba's threads for a parallel batch (default: all).
     Either way every variant's numbers are the same, bit for bit.
 
-    ``kernel``: ``"lockstep"`` (the default) runs the variants in blocks of ``lanes``
+    ``kernel``: ``"auto"`` (the default) picks one of the two below by
+    :func:`choose_kernel`; ``"lockstep"`` runs the variants in blocks of ``lanes``
     (1 ≤ lanes ≤ :data:`flexarm.sim._lockstep.LANES`, default that) with the plant's
     sub-steps vectorised over the block (:mod:`flexarm.sim._lockstep`); ``"reference"``
     one variant after another (:func:`flexarm.sim._loop.closed_loop_batch`, the single-run
@@ -74,6 +75,11 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     """
     args = prepare_batch(plants, controllers, settings, initials=initials, sensors=sensors,
                          metric_windows=metric_windows)
+    if kernel == "auto":
+        plant0 = plants[0] if isinstance(plants, (list, tuple)) else plants
+        ctrl0 = controllers[0] if isinstance(controllers, (list, tuple)) else controllers
+        kernel = choose_kernel(args.arrays[0].shape[0],
+                               (settings or SimSettings()).duration, plant0, ctrl0)
     return run_prepared(args, parallel=parallel, threads=threads, kernel=kernel, lanes=lanes)
 
 
@@ -121,6 +127,33 @@ class PreparedBatch:
 
 KERNELS = ("lockstep", "reference")
 
+#: simulated time (variants × duration, in s) from which a batch compiles the lockstep
+#: kernel when it is not cached yet. Measured on 2 cores (docs/compiling.md): the lockstep
+#: kernel costs ≈ 40 s more to compile than the per-variant kernel (which is the single
+#: run's, already compiled by a first run) and saves ≈ 2 ms per 10-s paper run, so a cold
+#: compile repays itself from ≈ 20 000 runs of 10 s: 2·10⁵ s of simulated time. Once
+#: cached, the lockstep kernel runs every batch of more than one block of lanes.
+LOCKSTEP_MIN_SIM_SECONDS = 2.0e5
+
+
+def choose_kernel(n_variants: int, duration: float, plant, controller) -> str:
+    """``"lockstep"`` or ``"reference"`` for a batch of ``n_variants`` runs of ``duration``
+    seconds of this plant and controller: the lockstep kernel when it is compiled already
+    (in this process or in the disk cache) and the batch fills more than one block, or when
+    the batch is large enough to repay its compilation (:data:`LOCKSTEP_MIN_SIM_SECONDS`);
+    the per-variant kernel otherwise. Both give the same numbers, bit for bit."""
+    if n_variants * duration >= LOCKSTEP_MIN_SIM_SECONDS:
+        return "lockstep"
+    if n_variants <= 1:
+        return "reference"
+    from .compile_cache import kernel_cached
+
+    try:
+        return "lockstep" if kernel_cached(plant, controller, batch=True,
+                                           unknown=False) else "reference"
+    except Exception:  # pragma: no cover - cannot tell: the kernel that compiles fastest
+        return "reference"
+
 
 def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
                  threads: int | None = None, kernel: str = "lockstep",
@@ -131,8 +164,11 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
     import numba
 
     (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
+    if kernel == "auto":
+        raise ParameterError("run_prepared: kernel = 'auto' is simulate_batch's; give "
+                             "'lockstep' or 'reference'")
     if kernel not in KERNELS:
-        raise ParameterError(f"simulate_batch: kernel = {kernel!r}; valid: "
+        raise ParameterError(f"simulate_batch: kernel = {kernel!r}; valid: 'auto', "
                              f"{', '.join(map(repr, KERNELS))}")
     if kernel == "lockstep":
         lock = batch.lockstep_kernel()

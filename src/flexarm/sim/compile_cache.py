@@ -15,9 +15,9 @@ from __future__ import annotations
 import os
 
 
-def _kernel_entry(plant, controller, *, batch: bool):
-    """The numba dispatcher a run (or a lockstep batch) of ``plant`` + ``controller`` calls."""
-    if batch:  # the batch's own instance (its vector lengths: PreparedBatch.lane_sizes)
+def _kernel_entry(plant, controller, *, batch: bool | str):
+    """The numba dispatcher a run (or a batch) of ``plant`` + ``controller`` calls."""
+    if batch is True or batch == "lockstep":  # its own instance (PreparedBatch.lane_sizes)
         from ..params import SimSettings
         from .batch import prepare_batch
 
@@ -29,28 +29,37 @@ def _kernel_entry(plant, controller, *, batch: bool):
     p = plant_vector(plant)
     nx = initial_state(p, InitialState()).shape[0]
     step = type(controller).step_function
-    return loop_module(model_of(p), nx, step).closed_loop
+    loop = loop_module(model_of(p), nx, step)
+    return loop.closed_loop_batch if batch == "reference" else loop.closed_loop
 
 
-def kernel_cached(plant, controller, *, batch: bool = False) -> bool:
-    """True when the kernel of this pair is in the disk cache (or cannot be told: then no
-    compilation is announced); False when the next run compiles it."""
+def kernel_cached(plant, controller, *, batch: bool | str = False,
+                  unknown: bool = True) -> bool:
+    """True when the kernel of this pair is in the disk cache, False when the next run
+    compiles it; ``unknown`` when it cannot be told (a Python controller, …: by default
+    True, so that no compilation is announced). ``batch``: False the single-run kernel,
+    True or ``"lockstep"`` the lockstep batch kernel, ``"reference"`` the per-variant
+    batch kernel."""
     try:
         entry = _kernel_entry(plant, controller, batch=batch)
         if entry.signatures:  # already compiled in this process
             return True
-        return os.path.exists(entry._cache._cache_file._index_path)
-    except Exception:  # numba internals moved, a Python controller, …
-        return True
+        from .._numba_internals import index_path
+
+        return os.path.exists(index_path(entry))
+    except Exception:
+        return unknown
 
 
-def compile_kernel(plant, controller, settings, *, batch: bool = False) -> None:
-    """Compile (or load) the kernel with a one-sample run of ``plant`` + ``controller``."""
+def compile_kernel(plant, controller, settings, *, batch: bool | str = False) -> None:
+    """Compile (or load) the kernel with a one-sample run of ``plant`` + ``controller``
+    (``batch`` as :func:`kernel_cached`'s)."""
     one = settings.model_copy(update={"duration": settings.sample_time, "log_every": 1})
     if batch:
         from .batch import simulate_batch
 
-        simulate_batch([plant], controller, one)
+        simulate_batch([plant], controller, one,
+                       kernel="reference" if batch == "reference" else "lockstep")
     else:
         from .engine import simulate
 

@@ -40,11 +40,12 @@ def _columns(df):
     return df
 
 def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool = True,
-              threads: int | None = None, traces: bool = False):
+              threads: int | None = None, traces: bool = False, kernel: str = "auto"):
     """Run variants ``start, start+1, …`` of a study; returns (DataFrame, traces or None).
 
     This is the unit of work of a study (a Dask task): self-contained, deterministic,
-    its rows independent of how the study was cut into chunks.
+    its rows independent of how the study was cut into chunks. ``kernel``: the batch kernel
+    (:func:`flexarm.sim.batch.simulate_batch`'s; the study picks one for all its chunks).
     """
     import pandas as pd
 
@@ -79,7 +80,7 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
                                initials=[scenarios[i].initial for i in idx],
                                sensors=[scenarios[i].sensors for i in idx],
                                metric_windows=(first.metrics.t_c, first.metrics.t_p),
-                               parallel=parallel, threads=threads)
+                               parallel=parallel, threads=threads, kernel=kernel)
         for j, i in enumerate(idx):
             for k in METRIC_NAMES:
                 metrics[k][i] = batch.metrics[k][j]

@@ -385,7 +385,20 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
         if cleanup is not None:
             cleanup()
 
+def plan_kernel(plan: StudyPlan) -> str:
+    """The batch kernel of every chunk of ``plan``, chosen once for the whole study
+    (:func:`flexarm.sim.batch.choose_kernel`: a chunk alone is too small to repay the
+    lockstep kernel's compilation, the study may be large enough)."""
+    from ..sim.batch import choose_kernel
+
+    b = plan.base
+    try:
+        return choose_kernel(len(plan.variants), b.sim.duration, b.plant, b.controller)
+    except Exception:  # pragma: no cover - a base the batch cannot run: its rows say so
+        return "auto"
+
 def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, progress, pd):
+    kernel = plan_kernel(plan)
     parts: dict[int, Any] = {}
     traces: dict[int, Any] = {}
     damaged: list[str] = []
@@ -426,8 +439,8 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
             for i in todo:
                 start, vs = plan.chunk(i)
                 fut = client.submit(run_chunk, base, vs, start, parallel=False,
-                                    traces=plan.traces, key=f"flexarm-{key}-chunk-{i}",
-                                    pure=False)
+                                    traces=plan.traces, kernel=kernel,
+                                    key=f"flexarm-{key}-chunk-{i}", pure=False)
                 futures[fut] = i
             # this client's own loop: as_completed would otherwise look up dask's default
             # client, and flexarm never makes one (no dask state of the process is touched)
@@ -438,7 +451,7 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
             for i in todo:
                 start, vs = plan.chunk(i)
                 df, tr = run_chunk(plan.base, vs, start, parallel=True, threads=workers,
-                                   traces=plan.traces)
+                                   traces=plan.traces, kernel=kernel)
                 finish(i, df, tr)
     finally:
         bar.close()
