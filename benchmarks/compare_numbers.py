@@ -33,15 +33,19 @@ for lam in (0.7, 0.8):
                             [f"plant.environment.contact_ratio={lam}",
                              f"controller.observer={'true' if do else 'false'}"])
         r = run_scenario(s)
-        for name in r.signal_names():
-            out[f"run lam={lam} do={do} {name}"] = np.asarray(r[name], dtype=float)
+        for name, v in [*r.signals.items(), *r.internals.items()]:
+            out[f"run lam={lam} do={do} {name}"] = np.asarray(v, dtype=float)
+        rows = [[e.time, *np.asarray([] if e.state is None else e.state, dtype=float)]
+                for e in r.events]
+        out[f"run lam={lam} do={do} events"] = np.array(rows) if rows else np.zeros((0, 2))
         out[f"run lam={lam} do={do} final_state"] = np.asarray(r.final_state, dtype=float)
 from flexarm.sim.batch import simulate_batch
 from flexarm.params import SimSettings
 base = load_scenario("paper-08")
 rng = np.random.default_rng(3)
+m0 = base.plant.link.tip_mass
 plants = [base.plant.replace(link=dict(base.plant.link.model_dump(),
-                                       tip_mass=base.plant.link.tip_mass * (1 + 0.1 * rng.uniform(-1, 1))))
+                                       tip_mass=m0 * (1 + 0.1 * rng.uniform(-1, 1))))
           for _ in range(40)]
 settings = base.sim.model_copy(update={"duration": 3.0})
 for kernel in KERNELS:

@@ -1,10 +1,10 @@
 """Suite-wide set-up: the first compilation of the kernels most tests share, split over the
 pytest-xdist workers before they take tests.
 
-Compilation is most of the suite's time (a kernel takes 10 to 70 s, the suite's tests run
-in seconds once it is cached). Left to the test order, both workers would start with tests
-that need the same few kernels and wait on each other's compilation (the compile lock,
-:func:`flexarm._jit.call_compiled`) while the other kernels wait. Here each worker first
+Compilation is much of the suite's time (a kernel takes 10 to 70 s on a cold cache, the
+suite's tests run in seconds once it is cached; docs/compiling.md). Left to the test order,
+both workers would start with tests that need the same few kernels and wait on each
+other's compilation (the compile lock, :func:`flexarm._jit.call_compiled`) while the other kernels wait. Here each worker first
 compiles its share of them (largest first, each to the worker with least so far, by their
 measured compile times), so the two compile side by side. Without xdist (``-n 0``) nothing
 is done ahead: each kernel compiles on first use, as for a user.
@@ -39,11 +39,11 @@ def _pd(link_model: str | None, batch: bool = False):
 
 #: (seconds to compile, measured on the 2-core CI machine; what compiles it)
 SHARED_KERNELS = (
-    (66, lambda: _paper08(batch=True)),  # the studies', sweeps', Monte Carlo's, tuner's
-    (49, lambda: _pd("beam", batch=True)),
-    (38, lambda: _paper08(batch=False)),  # every single paper-08 run
-    (16, lambda: _pd("beam")),
-    (15, lambda: _pd(None)),
+    (68, lambda: _paper08(batch=True)),  # the lockstep tests', and large batches'
+    (44, lambda: _pd("beam", batch=True)),
+    (18, lambda: _paper08(batch=False)),  # every single paper-08 run, small batches
+    (21, lambda: _pd("beam")),
+    (14, lambda: _pd(None)),
 )
 
 

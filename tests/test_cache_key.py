@@ -22,7 +22,8 @@ from flexarm._jit import import_closure
 
 PACKAGE = Path(flexarm.__file__).resolve().parent
 NOTICE = "compiling the simulation kernel (first run only)"
-SETS = ["sim.duration=4", "metrics.t_c=3", "metrics.t_p=3.5"]  # a short run, in contact at ≈ 3 s
+SETS = ["controller.kind=explicit-force", "sim.duration=4", "metrics.t_c=3",
+        "metrics.t_p=3.5"]  # a small kernel, a short run in contact from ≈ 3 s
 RUN = ["run", "paper-08", *(a for kv in SETS for a in ("--set", kv)), "--json", "-v"]
 COUNT = ("import sys, json; from numba.core import event as ev\n"
          "rec = ev.RecordingListener(); ev.register('numba:compile', rec)\n"

@@ -15,3 +15,21 @@ def test_readme_first_simulation_runs():
     result = simulate(plant, APIDSMC(nominal=plant), SimSettings(duration=3.5))
     assert result.status == flexarm.Status.COMPLETED
     assert result.contact_time < 3.5
+
+
+def test_all_extra_names_every_optional_feature():
+    """``pip install 'flexarm[all]'`` installs every extra but the test environment."""
+    import re
+    import tomllib
+    from importlib.metadata import metadata
+    from pathlib import Path
+
+    extras = set(metadata("flexarm").get_all("Provides-Extra") or [])
+    assert "all" in extras
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    if not pyproject.is_file():  # pragma: no cover - installed without its source tree
+        return
+    optional = tomllib.loads(pyproject.read_text())["project"]["optional-dependencies"]
+    (spec,) = optional["all"]
+    named = set(re.fullmatch(r"flexarm\[(.*)\]", spec).group(1).split(","))
+    assert named == set(optional) - {"all", "test"}

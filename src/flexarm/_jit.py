@@ -1,24 +1,26 @@
-"""numba's ``njit`` with a compilation cache that cannot go stale.
+"""numba's ``njit`` with a compilation cache that cannot go stale, and is not thrown away.
 
 numba keys its on-disk cache on the source file of each function only, so a change in
 a function it calls from another module would silently reuse old machine code. flexarm
-therefore caches its own functions (and the loops it generates, :mod:`flexarm.sim._codegen`)
-under a directory named by a hash of all of its sources: any edit, upgrade or reinstall
-gets a fresh cache and an unchanged package never compiles twice.
+therefore caches the functions of each of its files (and of the loops it generates,
+:mod:`flexarm.sim._codegen`) under a key of that file and every flexarm file it imports,
+transitively (:func:`file_key`): an edit recompiles what can read the edited file, and
+nothing else; an unchanged package never compiles twice.
 
 The base directory is ``NUMBA_CACHE_DIR`` when set, else ``FLEXARM_CACHE_DIR``, else
-``~/.cache/flexarm`` (``$XDG_CACHE_HOME/flexarm``); the source hash is always a level
-below it. Only flexarm's files are redirected (a cache locator that claims them): other
+``~/.cache/flexarm`` (``$XDG_CACHE_HOME/flexarm``); below it ``flexarm-numba/v2-numba<ver>/
+<key>/``. Only flexarm's files are redirected (a cache locator that claims them): other
 libraries' numba caches stay where numba puts them — except a user's compiled controller
 (:func:`claim_module_caches`): flexarm compiles it into its own kernels, for flexarm's own
-numba types, so its cache must go stale with flexarm's sources too.
+numba types, so its key covers flexarm's loop templates too. The numba internals this
+needs are in :mod:`flexarm._numba_internals`; what compiling costs: ``docs/compiling.md``.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from types import ModuleType
 
@@ -35,15 +37,16 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 LANE_LOOPS = frozenset({"substep_lanes", "_sample_end_lanes", "_ticks"})
 
 
-def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # noqa: N802 (an njit option value)
+def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # an njit option value
     """numba inlining cost model (``njit(inline=INLINE_IN_LANES)``): inline the function's
     IR into the lane loops (:data:`LANE_LOOPS`; callees of callees too, as their bodies
     join the loop's IR) and nowhere else.
 
     IR inlining costs numba's front end most of a kernel's compile time (each inlined body
-    is typed again at every call site) and buys the scalar loop nothing (LLVM inlines small
-    callees anyway): the single-run kernel calls compiled functions, each compiled and
-    cached once, while the lane loops get the bodies they vectorise."""
+    is typed again at every call site): the single-run kernel calls compiled functions, each
+    compiled and cached once (a third of the compile time; the run itself is slower, 9 ms
+    instead of 6 ms of CPU for paper-08's 10 s, docs/compiling.md), while the lane loops
+    get the bodies they vectorise."""
     return caller_ir.func_id.func_qualname in LANE_LOOPS
 
 
@@ -107,7 +110,7 @@ def _package_of(path: Path) -> list[str]:
     if path.is_relative_to(PACKAGE_ROOT):
         rel = path.relative_to(PACKAGE_ROOT).with_suffix("").parts
         parts = ["flexarm", *rel]
-        return parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+        return parts[:-1]  # a module's package, and a package's own for its __init__
     return []
 
 
@@ -171,7 +174,7 @@ def import_closure(path: Path) -> frozenset[Path]:
     return _CLOSURES[path]
 
 
-@lru_cache(maxsize=None)
+@cache
 def file_key(py_file: str) -> str:
     """The cache key of the functions of ``py_file``: a hash of numba's version and of the
     text of every file in its :func:`import_closure` (for a user's file that flexarm
@@ -321,7 +324,7 @@ def call_compiled(dispatcher, *args):
     """``dispatcher(*args)``, its first compilation in this process done under a lock file
     shared by every process that uses the same cache (:func:`cache_dir`).
 
-    A kernel takes 30 to 120 s to compile; worker processes that start together on a cold
+    A kernel takes seconds to a minute to compile; processes that start together on a cold
     cache (a Dask cluster, the tuner's workers, parallel CLI runs, pytest-xdist) would each
     compile the same kernel. Under the lock the first compiles and writes the cache, the
     others then load it. Only the compilation is serialised, not the run: the kernel is

@@ -200,7 +200,13 @@ def response(runs, panels=RESPONSE_PANELS, *, desired_force=None, saturation=Non
             for level in (saturation, -saturation):
                 ax.axhline(level, color="0.6", lw=0.8, ls=":")
         for run, label, color, lw, *style in runs:
-            ax.plot(run.t, run[signal] * scale, color=color, lw=lw, ls=style[0] if style else "-",
+            try:
+                values = run[signal]
+            except KeyError:  # a controller without it (σ is APIDSMC's): the panel says so
+                ax.text(0.5, 0.5, f"{symbol}: not logged by this controller",
+                        transform=ax.transAxes, ha="center", va="center", color="0.4")
+                continue
+            ax.plot(run.t, values * scale, color=color, lw=lw, ls=style[0] if style else "-",
                     label=f"{symbol} {label}".strip())
         ax.set_ylabel(ylabel)
     _label_panels(axes, zip("abcdefgh", (PANELS[p][4] for p in panels), strict=False))
@@ -293,8 +299,13 @@ def fig8(result, other=None, *, labels=("", ""), colors=(WITH_DO_COLOR, WITHOUT_
     given = ax is not None
     fig, (ax,) = _axes(ax, 1, "fig8")
     for result_i, label, color in _runs(result, other, labels, colors):
-        ax.plot(result_i.t, result_i["lambda_hat"], color=color, lw=1.2,
-                label=f"λ̂ {label}".strip())
+        try:
+            lam_hat = result_i["lambda_hat"]
+        except KeyError:  # a controller that does not estimate λ
+            ax.text(0.5, 0.5, "λ̂: not estimated by this controller", transform=ax.transAxes,
+                    ha="center", va="center", color="0.4")
+            continue
+        ax.plot(result_i.t, lam_hat, color=color, lw=1.2, label=f"λ̂ {label}".strip())
     lam = result.plant.environment.contact_ratio
     ax.axhline(lam, color=REFERENCE_COLOR, ls="--", lw=1.2, label=f"true λ = {lam:g}")
     t_c = result.contact_time
@@ -385,12 +396,22 @@ def _write_png(fig, path: Path, dpi: int) -> None:
     atomic_write(path, write)
 
 
+def _has_signals(result, names) -> bool:
+    try:
+        for name in names:
+            result[name]
+    except KeyError:
+        return False
+    return True
+
+
 def save_figures(results, directory, *, prefix: str = "", dpi: int = 120) -> list[Path]:
     """Write figures as PNG files into ``directory`` (created if needed), atomically.
 
     ``results`` is one of
 
-    * a :class:`~flexarm.sim.result.SimulationResult` → ``fig7.png``, ``fig8.png``, ``fig9.png``;
+    * a :class:`~flexarm.sim.result.SimulationResult` → ``fig7.png``, ``fig8.png``, ``fig9.png``
+      (Fig. 9, the adaptive gains, for a controller that logs them);
     * a pair ``(with_do, without_do)`` of results → ``fig14.png``, ``fig15.png``;
     * a mapping ``{name: Figure}`` → ``name.png`` each.
 
@@ -399,7 +420,9 @@ def save_figures(results, directory, *, prefix: str = "", dpi: int = 120) -> lis
     PNG. Returns the paths written.
     """
     if _is_result(results):
-        figures = {"fig7": fig7(results), "fig8": fig8(results), "fig9": fig9(results)}
+        figures = {"fig7": fig7(results), "fig8": fig8(results)}
+        if _has_signals(results, ("K_P", "K_I", "K_D")):  # APIDSMC's adaptive gains: another
+            figures["fig9"] = fig9(results)  # controller has none to draw
     elif isinstance(results, Mapping):
         figures = dict(results)
     elif isinstance(results, Sequence) and len(results) == 2 and all(map(_is_result, results)):

@@ -246,3 +246,18 @@ def test_a_diverged_run_exits_1_keeps_its_record_and_replays(tmp_path):
     assert path.is_file()  # the partial run is data: written whole, status in its attributes
     replay = flexarm("replay", path)
     assert replay.returncode == 0, replay.stderr
+
+
+def test_run_another_controller_with_figures(tmp_path):
+    """``flexarm run --set controller.kind=explicit-force -o DIR``: no λ̂ estimator and no
+    adaptive gains — the verdict leaves λ̂ out, Fig. 9 (APIDSMC's gains) is not drawn, and
+    Fig. 7's σ panel says it is not logged (it raised KeyError / AttributeError before)."""
+    r = flexarm("run", "paper-08", "--set", "controller.kind=explicit-force", "--set",
+                "sim.duration=5", "--json", "-o", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["observer"] is None
+    assert summary["verdict"]["lambda_off_bounds"] is True  # not applicable: passes
+    assert not any("λ̂" in f for f in summary["verdict"]["failures"])
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert names == ["fig7.png", "fig8.png", "metrics.json", "scenario.toml"]

@@ -82,7 +82,7 @@ class Cluster:
                 time.sleep(0.1)
 
     def _start(self, name, cmd, env=None):
-        err = open(self.tmp / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
+        err = open(self.tmp / f"{name}.err", "w")  # closed in stop()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
                              env={**os.environ, **(env or {})})
         p.log = err

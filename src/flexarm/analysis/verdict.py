@@ -114,8 +114,10 @@ def _judge(*, status, t_contact, force_err, force_tol, basis, t_sat, sat_limit, 
     if not saturation:
         failures.append(f"saturated {t_sat if t_sat is not None else float('nan'):.3f} s "
                         f"(limit {sat_limit:.3g} s)")
-    lo, hi = bounds
-    pinned = lam is None or min(abs(lam - lo), abs(lam - hi)) <= _BOUND_TOL
+    # a controller without a contact-ratio estimator (no bounds): the verdict does not apply
+    lo, hi = bounds if bounds is not None else (float("nan"), float("nan"))
+    pinned = bounds is not None and (lam is None or min(abs(lam - lo), abs(lam - hi))
+                                     <= _BOUND_TOL)
     if pinned:
         failures.append("λ̂ not estimated" if lam is None else
                         f"λ̂ pinned at its bound {lo if abs(lam - lo) <= abs(lam - hi) else hi:g}")
@@ -158,7 +160,8 @@ def verdict_from_metrics(metrics: dict, scenario, *, force_error_max: float | No
                   t_sat=_finite(metrics.get("time_saturated_s")),
                   sat_limit=SATURATED_FRACTION * t_f,
                   lam=_finite(metrics.get("lambda_hat_final")),
-                  bounds=(float(c.contact_ratio_min), float(c.contact_ratio_max)),
+                  bounds=((float(c.contact_ratio_min), float(c.contact_ratio_max))
+                          if hasattr(c, "contact_ratio_min") else None),
                   track=_finite(metrics.get("free_tracking_error_max_deg")),
                   track_tol=TRACKING_TOL_DEG, desired_force=F_d)
 

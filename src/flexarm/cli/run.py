@@ -68,7 +68,8 @@ def run(
         summary = {
             "scenario": s.name, **record, "message": result.message,
             "contact_ratio": s.plant.environment.contact_ratio,
-            "observer": s.controller.observer, "desired_force_N": s.controller.desired_force,
+            "observer": getattr(s.controller, "observer", None),
+            "desired_force_N": s.controller.desired_force,
             "verdict": verdict.to_dict(), "flexarm_version": __version__,
         }
         if as_json:

@@ -22,14 +22,13 @@ from .._tuples import axpy, into_array, rk4_sum
 from ..plant.layout import MODE_CONTACT, MODE_SLIP
 from ._lanes import float_count, lane_get, lane_put, lane_select
 
-to_fixed_tuple = _numba_internals.to_fixed_tuple()
-
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from ..plant import lumped as model
 
 NX = 6
 # --- end of hooks ---
 
+to_fixed_tuple = _numba_internals.to_fixed_tuple()
 NEV = model.NEV
 EVENT_TOL = model.EVENT_TOL
 #: Event location stops when the bracket is shorter than this [s].

@@ -375,8 +375,8 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             new_slip = int(Z[Z_SLIP * S + l])
             if new_slip != slip:
                 B[R_SLIP * S + l] = new_slip
-                plant.record_event(k * T, np.int64(EV_BREAKAWAY), lane_get(B, S, R_X, l, xp), EVT[l],
-                                   EVC[l], evx, n_ev)
+                plant.record_event(k * T, np.int64(EV_BREAKAWAY), lane_get(B, S, R_X, l, xp),
+                                   EVT[l], EVC[l], evx, n_ev)
             CNT[l] = 0
             jmax = max(jmax, NSUB[i])
         if jmax == 0:

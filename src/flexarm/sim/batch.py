@@ -129,11 +129,12 @@ KERNELS = ("lockstep", "reference")
 
 #: simulated time (variants × duration, in s) from which a batch compiles the lockstep
 #: kernel when it is not cached yet. Measured on 2 cores (docs/compiling.md): the lockstep
-#: kernel costs ≈ 40 s more to compile than the per-variant kernel (which is the single
-#: run's, already compiled by a first run) and saves ≈ 2 ms per 10-s paper run, so a cold
-#: compile repays itself from ≈ 20 000 runs of 10 s: 2·10⁵ s of simulated time. Once
-#: cached, the lockstep kernel runs every batch of more than one block of lanes.
-LOCKSTEP_MIN_SIM_SECONDS = 2.0e5
+#: kernel costs ≈ 45 s more to compile than the per-variant kernel (which is the single
+#: run's loop, already compiled by a first run) and runs ≈ 880 paper runs (10 s each) per
+#: second against ≈ 180, saving ≈ 4.4 ms a run: a cold compile repays itself from ≈ 10 000
+#: runs of 10 s, 10⁵ s of simulated time. Once cached, the lockstep kernel runs every
+#: batch of more than one variant.
+LOCKSTEP_MIN_SIM_SECONDS = 1.0e5
 
 
 def choose_kernel(n_variants: int, duration: float, plant, controller) -> str:

@@ -1,7 +1,8 @@
 """Whether the compiled kernel a run needs is in numba's disk cache, and compiling it ahead.
 
-The first run of a (link model, controller) pair compiles its kernel — 30 to 60 s that
-look like a hang. :func:`kernel_cached` answers cheaply whether that is about to happen:
+The first run of a (link model, controller) pair compiles its kernel — seconds that look
+like a hang (docs/compiling.md). :func:`kernel_cached` answers cheaply whether that is
+about to happen:
 numba writes an index file (``<module>.<function>-<line>.py<ver>.nbi``) beside each cached
 function, under flexarm's cache directory for the current sources
 (:mod:`flexarm._jit`), so the kernel is cached when the index of its entry function
