@@ -4,10 +4,11 @@ pytest-xdist workers before they take tests.
 Compilation is much of the suite's time (a kernel takes 10 to 70 s on a cold cache, the
 suite's tests run in seconds once it is cached; docs/compiling.md). Left to the test order,
 both workers would start with tests that need the same few kernels and wait on each
-other's compilation (the compile lock, :func:`flexarm._jit.call_compiled`) while the other kernels wait. Here each worker first
-compiles its share of them (largest first, each to the worker with least so far, by their
-measured compile times), so the two compile side by side. Without xdist (``-n 0``) nothing
-is done ahead: each kernel compiles on first use, as for a user.
+other's compilation (the compile lock, :func:`flexarm._jit.call_compiled`) while the other
+kernels wait. Here each worker first compiles its share of them (largest first, each to
+the worker with least so far, by their measured compile times), so the two compile side
+by side. Without xdist (``-n 0``) nothing is done ahead: each kernel compiles on first
+use, as for a user.
 """
 
 from __future__ import annotations
