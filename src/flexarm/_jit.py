@@ -44,9 +44,9 @@ def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # an njit option value
 
     IR inlining costs numba's front end most of a kernel's compile time (each inlined body
     is typed again at every call site): the single-run kernel calls compiled functions, each
-    compiled and cached once (a third of the compile time; the run itself is slower, 9 ms
-    instead of 6 ms of CPU for paper-08's 10 s, docs/compiling.md), while the lane loops
-    get the bodies they vectorise."""
+    compiled and cached once, and compiles in about a third of the time it took with them
+    inlined (its run is slower: 9 ms instead of 6 ms of CPU for paper-08's 10 s,
+    docs/compiling.md), while the lane loops get the bodies they vectorise."""
     return caller_ir.func_id.func_qualname in LANE_LOOPS
 
 

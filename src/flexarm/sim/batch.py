@@ -140,7 +140,7 @@ LOCKSTEP_MIN_SIM_SECONDS = 1.0e5
 def choose_kernel(n_variants: int, duration: float, plant, controller) -> str:
     """``"lockstep"`` or ``"reference"`` for a batch of ``n_variants`` runs of ``duration``
     seconds of this plant and controller: the lockstep kernel when it is compiled already
-    (in this process or in the disk cache) and the batch fills more than one block, or when
+    (in this process or in the disk cache) and the batch has more than one variant, or when
     the batch is large enough to repay its compilation (:data:`LOCKSTEP_MIN_SIM_SECONDS`);
     the per-variant kernel otherwise. Both give the same numbers, bit for bit."""
     if n_variants * duration >= LOCKSTEP_MIN_SIM_SECONDS:
