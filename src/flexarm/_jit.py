@@ -45,8 +45,10 @@ def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # an njit option value
     IR inlining costs numba's front end most of a kernel's compile time (each inlined body
     is typed again at every call site): the single-run kernel calls compiled functions, each
     compiled and cached once, and compiles in about a third of the time it took with them
-    inlined (its run is slower: 9 ms instead of 6 ms of CPU for paper-08's 10 s,
-    docs/compiling.md), while the lane loops get the bodies they vectorise."""
+    inlined (its run is slower: about 7.5 ms instead of 5.6 ms of CPU for paper-08's 10 s,
+    docs/compiling.md), while the lane loops get the bodies they vectorise. The loop's own
+    per-sample helpers (:mod:`flexarm.sim._kernel`, :mod:`flexarm.sim._online_metrics`) stay
+    ``inline="always"``: inlined into the one loop they cost no compile time and save 0.6 ms."""
     return caller_ir.func_id.func_qualname in LANE_LOOPS
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import INLINE_IN_LANES, njit
+from .._jit import njit
 from ..plant.layout import (
     P_USAT,
     Y_CONTACT,
@@ -57,7 +57,7 @@ I_STATUS, I_LAST, I_NEV, I_EV_LOST, I_CONTACT, I_SLIP, I_TICK = range(7)
 NINFO = 7
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
     """The end of a run into ``info`` (status, last valid row, event counts, the mode) and
     its final (or offending) state into ``x_end`` (x: tuple or array)."""
@@ -72,7 +72,7 @@ def finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
         x_end[m] = x[m]
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def log_row(sig, k, t, y, u, ua):
     """Sample k into column k of the signal-major log ``sig``: time, the measured signals
     θm … Γ_l (rows 1–8, in y's order), u, applied u, contact, slip."""
@@ -85,7 +85,7 @@ def log_row(sig, k, t, y, u, ua):
     sig[S_SLIP, k] = y[Y_SLIP]
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def is_diverged(x, y, u, div_angle, T):
     """Non-finite state or input, or angles/rates (in y) beyond the declared bounds."""
     if not np.isfinite(u):
@@ -110,7 +110,7 @@ SP_DELAY = 3  # 1: one-sample computation delay (u_k applied on [t_{k+1}, t_{k+2
 NSP = 4
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def sense(y, ym, sp, gl_noise, k, thm_prev, T):
     """Measured signals from true ones: ym = y with θm, θ̇m, Γ_l corrupted as configured."""
     for i in range(y.shape[0]):
@@ -132,7 +132,7 @@ NLS = 3
 TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle):
     """Sample k, second half, up to the log: delay, saturation, divergence check.
 
@@ -148,7 +148,7 @@ def tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle):
     return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
     """Sample k, second half: :func:`tick_saturate`, then the log (every
     ``ls[LS_LOG_EVERY]``-th sample, when ``sig`` has columns) and the metrics (every

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .._jit import INLINE_IN_LANES, njit
+from .._jit import njit
 from ..control.trajectory import NTRAJ, trajectory
 from ..plant.layout import EV_CONTACT, EV_SEPARATION, Y_FE, Y_THT
 
@@ -58,7 +58,7 @@ def metrics_reset(ma):
     ma[A_FLAST] = np.nan
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def metrics_events(ma, ev_t, ev_code, i0, i1):
     """Fold the events ev[i0:i1] into the accumulator."""
     for i in range(i0, i1):
@@ -68,7 +68,7 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
             ma[A_NSEP] += 1.0
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
     """Accumulate sample k: desired and true tip angle θd, θt [rad], true force F_e [N],
     command u and applied ua [V], λ̂ (NaN when the controller has none).
@@ -118,7 +118,7 @@ def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
     ma[A_NSAMPLES] += 1.0
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def internal_at(row, li):
     """row[li], NaN when li < 0: a select over every slot, not a load at a computed index
     (which would keep the lockstep batch's lane loop from vectorising)."""
@@ -129,7 +129,7 @@ def internal_at(row, li):
     return v
 
 
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline="always")
 def metrics_tick(ma, mc, k, t, T, y, u, ua, internals_row):
     """:func:`metrics_sample` in the kernel: θd from the configured trajectory, λ̂ from the
     controller's internals row."""
