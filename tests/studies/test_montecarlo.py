@@ -111,3 +111,17 @@ def test_summary_counts_outcomes(mc):
     worst = s["worst"]["runs"][0]
     assert worst["rmse"] == result.table["rmse"].max()
     assert isinstance(result.table, pd.DataFrame)
+
+
+def test_replay_of_a_sample_outside_the_plan_is_refused():
+    """``flexarm mc … -n 10 --replay 500``: exit 2 naming the valid range (it printed a row
+    of a sample the study does not have)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "flexarm", "mc", "paper-08", "--dist",
+                        "plant.link.tip_mass=rel(30%)", "-n", "10", "--replay", "500"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stdout == ""
+    assert "0 ≤ replay ≤ 9" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -277,7 +277,7 @@ def register(app: typer.Typer) -> None:
 
             base = _base(scenario, set_)
             if replay is not None:
-                row = replay_sample(base, list(dist), seed, replay)
+                row = replay_sample(base, list(dist), seed, replay, samples=samples)
                 typer.echo(json.dumps({k: (v.item() if hasattr(v, "item") else v)
                                        for k, v in row.items()}, default=str))
                 return

@@ -150,8 +150,13 @@ def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: 
                      config=config, chunk_size=chunk_size, traces=traces)
 
 
-def replay_sample(base, dists: list[Distribution] | list[str], seed: int, k: int) -> dict:
-    """Run Monte Carlo sample k alone (from its seed); returns its table row as a dict."""
+def replay_sample(base, dists: list[Distribution] | list[str], seed: int, k: int,
+                  samples: int | None = None) -> dict:
+    """Run Monte Carlo sample k alone (from its seed); returns its table row as a dict.
+    With ``samples`` (the study's size), k must be one of its samples, 0 ≤ k < samples."""
+    if samples is not None and not 0 <= int(k) < int(samples):
+        raise ParameterError(f"replay = {k!r}: not a sample of this Monte Carlo of {samples} "
+                             f"samples; valid range 0 ≤ replay ≤ {int(samples) - 1}")
     dists = [d if isinstance(d, Distribution) else parse_distribution(d) for d in dists]
     v = sample_variant(base, dists, _check_seed(seed), int(k))
     df, _ = run_chunk(base, [v], k)
