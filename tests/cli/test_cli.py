@@ -261,3 +261,15 @@ def test_run_another_controller_with_figures(tmp_path):
     assert not any("λ̂" in f for f in summary["verdict"]["failures"])
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert names == ["fig7.png", "fig8.png", "metrics.json", "scenario.toml"]
+
+
+@pytest.mark.parametrize("sets", [
+    ["plant.environment.surface_angle_deg=0"],  # the arm at rest on the surface
+    ["initial.tip_angle=1.0", "initial.motor_angle=1.0"],  # inside it (θe = 25°)
+])
+def test_a_scenario_that_starts_in_contact_is_refused(sets):
+    """A run used to start inside the surface and report 'never touched the surface' with
+    F_e = 20 N; a scenario starts in free motion (θc(0) < θe), said in one line."""
+    proc = flexarm("run", "paper-08", *(a for kv in sets for a in ("--set", kv)))
+    assert_one_line_error(proc, 2, "θc(0)", "plant.environment.surface_angle",
+                          "valid range θc(0) < θe")

@@ -75,6 +75,7 @@ def test_the_base_with_a_stated_mismatch_keeps_it():
     ["plant.link.tip_mass=nan"],
     ["plant.link.tip_mass=true"],                         # not a number: generic path
     ["plant.link.no_such_field=1.0"],                     # unknown key: generic path
+    ["plant.environment.surface_angle=0.0"],              # the arm would start on it
 ])
 def test_an_invalid_sample_fails_with_the_generic_message(overrides):
     base = load_scenario("paper-08")

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from .._validation import Frozen
 from ..errors import ParameterError
 from ..params import PlantParams
+from .schema import initial_contact_problem
 from .design import UNREAD_NOMINAL, perturb
 
 __all__ = ["Perturber"]
@@ -79,6 +80,8 @@ class Perturber:
             for section, fields in updates.items():
                 parts[section] = _SECTIONS[section](**{**self._sections[section], **fields})
             new_plant = PlantParams(**parts)
+            if initial_contact_problem(new_plant, self._template.initial):
+                raise ValueError("starts in contact")  # Scenario's own check, below
         except (ParameterError, ValueError):
             return perturb(self.base, overrides)  # the generic path's error message
         return self._template.model_copy(update={"plant": new_plant})

@@ -58,6 +58,27 @@ class MetricWindows(Frozen):
                              "(the paper's t_p ∈ (t_c, t_f))")
         return self
 
+def initial_contact_problem(plant, initial) -> str:
+    """Why a scenario's initial state is not free, or "" when it is: a scenario starts in
+    free motion, its point λl short of the surface (θc(0) < θe, the static shape of the
+    link, eq. 14's θc = θm + λ(3 − λ)/2 · (θt − θm), both link models). A run that starts on
+    or inside the surface has no first contact to time, no impact, and a force from a
+    surface it was put into; ``flexarm.sim.engine.simulate`` still takes such a state."""
+    import math
+
+    lam = plant.environment.contact_ratio
+    the = plant.environment.surface_angle
+    thc = initial.motor_angle + 0.5 * lam * (3.0 - lam) * (initial.tip_angle - initial.motor_angle)
+    if thc < the:
+        return ""
+    deg = 180.0 / math.pi
+    return (f"initial state: the point λl starts at θc(0) = {thc * deg:.4g}° (from "
+            f"initial.motor_angle = {initial.motor_angle:.4g} rad, initial.tip_angle = "
+            f"{initial.tip_angle:.4g} rad), on or past the surface at "
+            f"plant.environment.surface_angle = {the * deg:.4g}°: a scenario starts in free "
+            "motion, valid range θc(0) < θe (lower the initial angles or raise the surface)")
+
+
 class Scenario(Frozen):
     """A resolved closed-loop run: true plant, controller (with its nominal plant), sampling.
 
@@ -83,6 +104,13 @@ class Scenario(Frozen):
         if not self.metrics.t_p < self.sim.duration:
             raise ValueError(f"metrics.t_p = {self.metrics.t_p!r} must be < sim.duration = "
                              f"{self.sim.duration!r} (t_p ∈ (t_c, t_f))")
+        return self
+
+    @model_validator(mode="after")
+    def _starts_free(self):
+        problem = initial_contact_problem(self.plant, self.initial)
+        if problem:
+            raise ValueError(problem)
         return self
 
     @property
