@@ -179,3 +179,22 @@ def test_cli_bad_controller_exit_2_nothing_written(site, tmp_path, name, needle)
     err = proc.stderr.strip()
     assert err.startswith("flexarm: error:") and "\n" not in err and needle in err
     assert not out.exists()
+
+
+def test_a_run_that_did_not_complete_shows_its_status_not_numbers():
+    """A controller that diverges mid-run: the table (and compare.csv) says "diverged" and
+    leaves its metrics empty — not e_f = 0 N over a window it never reached."""
+    from flexarm.evaluation.compare import Comparison, ControllerRuns
+
+    done = {"status": "completed", "e_p_deg": 0.1, "e_f_N": 0.3, "rmsv_V": 1.9, "u_max_V": 6.0,
+            "time_saturated_s": 0.0, "force_error_final_pct": 0.8}
+    broke = {**done, "status": "diverged", "e_f_N": 0.0}
+    c = Comparison(scenario=None, runs={
+        "good": ControllerRuns("good", None, done, None, {0.8: done}),
+        "bad": ControllerRuns("bad", None, broke, None, {0.8: broke})})
+    df = c.table()
+    assert list(df["status"]) == ["completed", "completed", "diverged", "diverged"]
+    bad = df[df["controller"] == "bad"]
+    assert bad[list(TABLE_COLUMNS[:6])].isna().all().all()
+    assert df.loc[df["controller"] == "good", "e_f_N"].tolist() == [0.3, 0.3]
+    assert "status" in df.to_csv(index=False).splitlines()[0]

@@ -86,11 +86,12 @@ def _print_table(comparison) -> None:
                   title_justify="left")
     table.add_column("controller")
     table.add_column("run")
+    table.add_column("status")
     cols = [(k, h) for k, h in _HEADERS if k in df.columns]
     for _, h in cols:
         table.add_column(h, justify="right")
     for _, row in df.iterrows():
-        table.add_row(*map(_text, (row["controller"], row["run"],
+        table.add_row(*map(_text, (row["controller"], row["run"], row["status"],
                                    *(_fmt(_plain(row[k])) for k, _ in cols))))
     _console().print(table)
 

@@ -116,8 +116,10 @@ class Comparison:
     runs: dict[str, ControllerRuns] = field(default_factory=dict)
 
     def table(self):
-        """One row per (controller, run): the nominal runs' metrics with the controller's
-        battery measures (NaN when not run)."""
+        """One row per (controller, run): its status, the nominal runs' metrics with the
+        controller's battery measures (NaN when not run). The metrics of a run that did not
+        complete are NaN: its windows were cut short, and a force error of 0 over a window
+        never reached is not a result (the JSON keeps the partial values with the status)."""
         import pandas as pd
 
         rows = []
@@ -125,9 +127,10 @@ class Comparison:
             rob = cr.robustness or {}
             for run, m in [("as given", cr.summary), *((f"λ = {lam:g}", m)
                                                        for lam, m in cr.nominal.items())]:
-                row = {"controller": name, "run": run}
+                status = str(m.get("status", ""))
+                row = {"controller": name, "run": run, "status": status}
                 for k in TABLE_COLUMNS[:6]:
-                    row[k] = _num(m.get(k))
+                    row[k] = _num(m.get(k)) if status == "completed" else float("nan")
                 row["worst_deviation_deg"] = _num(rob.get("worst_deviation_deg"))
                 row["fraction_diverged"] = _num(rob.get("fraction_diverged"))
                 if cr.mc is not None:
