@@ -66,9 +66,12 @@ def initial_contact_problem(plant, initial) -> str:
     surface it was put into; ``flexarm.sim.engine.simulate`` still takes such a state."""
     import math
 
+    from ..plant.lumped import free_shape_angle
+
     lam = plant.environment.contact_ratio
     the = plant.environment.surface_angle
-    thc = initial.motor_angle + 0.5 * lam * (3.0 - lam) * (initial.tip_angle - initial.motor_angle)
+    # the model's own definition, its Python body (nothing compiled to validate a file)
+    thc = free_shape_angle.py_func(initial.motor_angle, initial.tip_angle, lam)
     if thc < the:
         return ""
     deg = 180.0 / math.pi
