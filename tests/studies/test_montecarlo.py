@@ -48,7 +48,7 @@ def test_sample_depends_only_on_seed_and_index(short_base):
     d = [parse_distribution(x) for x in DISTS]
     small = mc_plan(short_base, d, samples=3, seed=SEED).variants
     large = mc_plan(short_base, d, samples=7, seed=SEED).variants
-    assert small == large[:3]
+    assert tuple(small) == large[:3] == small[:3]
     # sample k is the k-th child of SeedSequence(seed).spawn(...)
     child = np.random.SeedSequence(SEED).spawn(3)[2]
     assert np.random.default_rng(child).random() == sample_rng(SEED, 2).random()

@@ -36,7 +36,9 @@ _VERBOSE = typer.Option(False, "--verbose", "-v", help="Show tracebacks on error
 _SET = typer.Option(None, "--set", "-s", metavar="KEY=VALUE",
                     help="Override a key of the base scenario (as `flexarm run --set`).")
 _CHUNK = typer.Option(None, "--chunk-size", min=1, max=100000,
-                      help="Runs per compiled batch (and per part file) \\[default 32].")
+                      help="Runs per compiled batch (and per part file) \\[default: about two "
+                           "seconds of compute, fewer when that makes under 8 chunks, "
+                           "at least 32 runs; 32 with --traces].")
 _TRACES = typer.Option(False, "--traces", help="Also keep full traces (NetCDF, traces/).")
 
 
@@ -233,12 +235,12 @@ def register(app: typer.Typer) -> None:
     ):
         """Sweep scenario keys over a grid (or one at a time); one row per run."""
         with _errors(verbose):
-            from ..studies.runner import DEFAULT_CHUNK_SIZE, run_plan
+            from ..studies.runner import run_plan
             from ..studies.sweep import sweep_plan
 
             base = _base(scenario, set_)
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
-                              chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
+                              chunk_size=chunk_size, traces=traces)
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"sweep-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
@@ -273,7 +275,7 @@ def register(app: typer.Typer) -> None:
         """Monte Carlo over parameter distributions, each sample seeded on its own."""
         with _errors(verbose):
             from ..studies.montecarlo import mc_plan, replay_sample
-            from ..studies.runner import DEFAULT_CHUNK_SIZE, run_plan
+            from ..studies.runner import run_plan
 
             base = _base(scenario, set_)
             if replay is not None:
@@ -282,7 +284,7 @@ def register(app: typer.Typer) -> None:
                                        for k, v in row.items()}, default=str))
                 return
             plan = mc_plan(base, list(dist), samples=samples, seed=seed,
-                           chunk_size=chunk_size or DEFAULT_CHUNK_SIZE, traces=traces)
+                           chunk_size=chunk_size, traces=traces)
             directory = _output(output if output is not None
                                 else Path("flexarm-out") / f"mc-{plan.key()[:10]}", create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)

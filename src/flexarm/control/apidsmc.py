@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import INLINE_IN_LANES, njit
+from .._memo import by_identity
 from ..estimation.fictitious_arm import (
     F_CONTACT,
     F_NEV,
@@ -376,6 +377,13 @@ def write_internals(out, thd, thr, dthr, yc, e, E, sigma, cs, e_hat, u_pid, u_s,
 _PAPER = preset_table("paper")
 
 
+@by_identity()
+def _nominal_array(nominal) -> np.ndarray:
+    """The kernel vector of a controller's nominal plant, built once per nominal object
+    (a study's variants share their controller and its model)."""
+    return plant_array(nominal)
+
+
 class APIDSMC(ImpedanceTask, CompiledController):
     """The paper's impedance controller: Blocks II–IV with the fictitious arm of Block III.
 
@@ -433,7 +441,7 @@ class APIDSMC(ImpedanceTask, CompiledController):
 
     def parameter_vector(self, plant, settings) -> np.ndarray:
         cp = np.zeros(NCP)
-        cp[:NP] = plant_array(self.nominal)
+        cp[:NP] = _nominal_array(self.nominal)
         T = settings.sample_time
         cp[C_T] = T
         cp[C_K0], cp[C_K1] = self.k0, self.k1

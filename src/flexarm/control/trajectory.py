@@ -21,6 +21,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import INLINE_IN_LANES, njit
+from .._memo import by_identity
 from .._validation import Frozen
 
 #: the most pieces a trajectory may have
@@ -119,6 +120,7 @@ class ConstantTrajectory(Frozen):
     kind: Literal["constant"] = "constant"
     angle: float = Field(0.0, description="θd [rad]")
 
+    @by_identity()
     def vector(self) -> np.ndarray:
         return constant(self.angle)
 
@@ -129,6 +131,7 @@ class PaperTrajectory(Frozen):
     kind: Literal["paper"] = "paper"
     scale: float = Field(_D2R, gt=0, description="output units per degree (π/180: radians)")
 
+    @by_identity()
     def vector(self) -> np.ndarray:
         return paper(self.scale)
 
@@ -148,6 +151,7 @@ class RampTrajectory(Frozen):
             raise ValueError(f"t_end = {self.t_end!r} must be > t_start = {self.t_start!r}")
         return self
 
+    @by_identity()
     def vector(self) -> np.ndarray:
         return ramp(self.start, self.end, self.t_start, self.t_end)
 
@@ -165,6 +169,7 @@ class PiecewiseTrajectory(Frozen):
         from_pieces(self.pieces)
         return self
 
+    @by_identity()
     def vector(self) -> np.ndarray:
         return from_pieces(self.pieces)
 

@@ -103,23 +103,34 @@ def fastest_rate(p: np.ndarray) -> float:
 
 
 def _fastest_rate(p: np.ndarray) -> float:
-    n = state_size(p)
-    f = compiled(p).rhs  # looked up once: it was half of a batch's preparation per variant
-    rate = 0.0
-    for contact in (0, 1):
-        mode = np.array([contact, 1], dtype=np.int64)
-        x = np.zeros(n)
-        f0 = np.zeros(n)
-        f(x, mode, 0.0, p, f0)
-        a = np.zeros((n, n))
-        for j in range(n):
-            xj = x.copy()
-            xj[j] += 1e-7
-            fj = np.zeros(n)
-            f(xj, mode, 0.0, p, fj)
-            a[:, j] = (fj - f0) / 1e-7
-        rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
-    return rate
+    return float(fastest_rates(np.asarray(p, dtype=float)[None, :])[0])
+
+
+#: the finite-difference step of the Jacobian at rest
+_JAC_STEP = 1e-7
+
+
+def fastest_rates(P: np.ndarray) -> np.ndarray:
+    """:func:`fastest_rate` of every row of a stack of plant vectors ``P`` (n, NP): the
+    Jacobians at rest of each row (free and in contact) by forward differences of the
+    compiled right-hand side (:func:`flexarm.sim._advance.rest_jacobians`), their
+    eigenvalues in one batched LAPACK call (a study's variants, thousands at a time)."""
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2:
+        raise ParameterError(f"fastest_rates: P must be a stack of plant vectors (n, NP); "
+                             f"got shape {P.shape}")
+    rates = np.zeros(P.shape[0])
+    groups: dict[tuple, list[int]] = {}
+    for kind in np.unique(P[:, P_KIND]):  # rows of one model and state size share a call
+        of_kind = np.flatnonzero(P[:, P_KIND] == kind)
+        mod = model_of(P[of_kind[0]])
+        for i in of_kind:
+            groups.setdefault((float(kind), int(mod.state_size(P[i]))), []).append(int(i))
+    for (_, n), rows in groups.items():
+        a = np.zeros((len(rows), 2, n, n))
+        compiled(P[rows[0]]).rest_jacobians(np.ascontiguousarray(P[rows]), _JAC_STEP, a)
+        rates[rows] = np.max(np.abs(np.linalg.eigvals(a)), axis=(1, 2))
+    return rates
 
 
 # ---- the compiled array-form functions of p's model (for Python callers and tests)

@@ -298,6 +298,30 @@ def rhs(x, mode, u, p, dx):
 
 
 @njit(cache=True)
+def rest_jacobians(P, h, out):
+    """Forward-difference Jacobians of ẋ at rest (x = 0, u = 0) of every plant vector P[i],
+    free and in contact, slipping: out[i, contact] (columns j: (f(h e_j) − f(0))/h). The
+    fastest rate of the automatic sub-steps (:func:`flexarm.plant.model.fastest_rates`)."""
+    n = out.shape[2]
+    x = np.zeros(n)
+    f0 = np.zeros(n)
+    fj = np.zeros(n)
+    mode = np.zeros(2, dtype=np.int64)
+    for i in range(P.shape[0]):
+        p = P[i]
+        for contact in range(2):
+            mode[MODE_CONTACT] = contact
+            mode[MODE_SLIP] = 1
+            rhs(x, mode, 0.0, p, f0)
+            for j in range(n):
+                x[j] = h  # 0 + h
+                rhs(x, mode, 0.0, p, fj)
+                x[j] = 0.0
+                for r in range(n):
+                    out[i, contact, r, j] = (fj[r] - f0[r]) / h
+
+
+@njit(cache=True)
 def event_values(x, mode, u, p, g):
     """The event functions into g (fire on > 0 → ≤ 0)."""
     C = model.consts(p, u)

@@ -20,7 +20,7 @@ from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
 from ._codegen import lockstep_module, loop_module, step_reference
-from .engine import choose_substeps, metric_config, sensor_vectors
+from .engine import metric_config, sensor_vectors, substep_counts
 from ._kernel import I_STATUS, I_TICK, NINFO
 from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
 from .status import LABELS
@@ -54,7 +54,9 @@ class BatchResult:
 def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
                    initials=None, sensors=None, metric_windows=(3.0, 4.5),
                    parallel: bool = True, threads: int | None = None,
-                   kernel: str = "auto", lanes: int | None = None) -> BatchResult:
+                   kernel: str = "auto", lanes: int | None = None,
+                   vectors: np.ndarray | None = None,
+                   substeps: np.ndarray | None = None) -> BatchResult:
     """Run many variants (lists of equal length, or one controller for all) in parallel.
 
     All controllers must be compiled controllers with one step function (their vectors may differ:
@@ -72,9 +74,12 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     one variant after another (:func:`flexarm.sim._loop.closed_loop_batch`, the single-run
     kernel per variant). Both give the same numbers, bit for bit
     (tests/sim/test_lockstep.py).
+
+    ``vectors``, ``substeps``: the plant vectors and sub-step counts, when the caller has
+    computed them already (:func:`prepare_batch`).
     """
     args = prepare_batch(plants, controllers, settings, initials=initials, sensors=sensors,
-                         metric_windows=metric_windows)
+                         metric_windows=metric_windows, vectors=vectors, substeps=substeps)
     if kernel == "auto":
         plant0 = plants[0] if isinstance(plants, (list, tuple)) else plants
         ctrl0 = controllers[0] if isinstance(controllers, (list, tuple)) else controllers
@@ -194,10 +199,17 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
                                      f"1 ≤ threads ≤ {numba.config.NUMBA_NUM_THREADS}")
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    # the blocks (variants) go to numba's threads one at a time as each is free, not in
+    # equal shares fixed up front: a thread slowed by another process, by the study's
+    # Python beside it, or given the variants that run longest does not hold the rest up
+    # (each block writes only its own rows: the numbers do not depend on who ran it)
+    chunk_before = numba.set_parallel_chunksize(1) if parallel else None
     try:
         call_compiled(entry, P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA,
                       INFO, XEND, *extra)
     finally:
+        if parallel:
+            numba.set_parallel_chunksize(chunk_before)
         if parallel and threads is not None:
             numba.set_num_threads(before)
     rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
@@ -208,8 +220,14 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
 
 
 def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
-                  initials=None, sensors=None, metric_windows=(3.0, 4.5)) -> PreparedBatch:
-    """The kernel arrays of a batch: the Python-side half of :func:`simulate_batch`."""
+                  initials=None, sensors=None, metric_windows=(3.0, 4.5),
+                  vectors: np.ndarray | None = None,
+                  substeps: np.ndarray | None = None) -> PreparedBatch:
+    """The kernel arrays of a batch: the Python-side half of :func:`simulate_batch`.
+
+    ``vectors`` and ``substeps``: the plants' vectors (:func:`~flexarm.plant.model.plant_vector`
+    of each) and sub-step counts (:func:`~flexarm.sim.engine.substep_counts`) when the caller
+    has them already (a study checks every variant's sub-steps before it batches them)."""
     settings = settings if settings is not None else SimSettings()
     plants = list(plants)
     nvar = len(plants)
@@ -228,7 +246,10 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
     n = settings.n_ticks
     T = settings.sample_time
     names = tuple(controllers[0].internal_names)
-    vectors = [plant_vector(pl) for pl in plants]
+    if vectors is None:
+        vectors = [plant_vector(pl) for pl in plants]
+    elif len(vectors) != nvar:
+        raise ParameterError(f"simulate_batch: {len(vectors)} plant vectors for {nvar} plants")
     sizes = {v.shape[0] for v in vectors}
     if len(sizes) != 1:
         kinds = sorted({(pl.link_model, pl.beam.n_modes if pl.link_model == "beam" else 0)
@@ -243,7 +264,15 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
                    for c, pl in zip(controllers, plants, strict=False)])
     CS0 = np.stack([np.asarray(c.initial_state(pl, settings), float)
                     for c, pl in zip(controllers, plants, strict=False)])
-    NSUB = np.array([choose_substeps(P[i], settings) for i in range(nvar)], dtype=np.int64)
+    if substeps is None:  # every variant's rate in one call; the first too stiff refused
+        NSUB, errors = substep_counts(P, settings)
+        bad = next((e for e in errors if e), None)
+        if bad is not None:
+            raise ParameterError(bad)
+    else:
+        NSUB = np.asarray(substeps, dtype=np.int64)
+        if NSUB.shape != (nvar,) or not np.all(NSUB >= 1):
+            raise ParameterError(f"simulate_batch: substeps must be {nvar} counts ≥ 1")
     sv = [sensor_vectors(s, n) for s in sensors]
     SP = np.stack([a for a, _ in sv])
     width = max(len(b) for _, b in sv)

@@ -56,11 +56,38 @@ def choose_substeps(p: np.ndarray, settings: SimSettings) -> int:
     """RK4 sub-steps per sample: given, or enough that h·|λ_fastest| ≤ step_stiffness."""
     if settings.substeps is not None:
         return settings.substeps
-    rate = fastest_rate(p)
     from .cost import check_substeps  # capped, with the parameter to blame (issue 14)
 
-    return check_substeps(p, settings, max(1, math.ceil(
-        settings.sample_time * rate / settings.step_stiffness - 1e-9)))
+    return check_substeps(p, settings, _auto_substeps(fastest_rate(p), settings))
+
+
+def _auto_substeps(rate: float, settings: SimSettings) -> int:
+    return max(1, math.ceil(settings.sample_time * rate / settings.step_stiffness - 1e-9))
+
+
+def substep_counts(P: np.ndarray, settings: SimSettings) -> tuple[np.ndarray, list[str]]:
+    """:func:`choose_substeps` of every row of a stack of plant vectors (the rates in one
+    batched call, :func:`flexarm.plant.model.fastest_rates`): the counts, and for each row
+    "" or the message of the ParameterError :func:`choose_substeps` raises for it (its
+    count 0)."""
+    n = P.shape[0]
+    if settings.substeps is not None:
+        return np.full(n, settings.substeps, dtype=np.int64), [""] * n
+    from ..plant.model import fastest_rates
+    from .cost import MAX_AUTO_SUBSTEPS
+
+    counts = np.zeros(n, dtype=np.int64)
+    errors = [""] * n
+    for i, rate in enumerate(fastest_rates(P)):
+        count = _auto_substeps(float(rate), settings) if np.isfinite(rate) else None
+        if count is not None and count <= MAX_AUTO_SUBSTEPS:
+            counts[i] = count
+            continue
+        try:  # the one-run path says why (and raises what it raises)
+            counts[i] = choose_substeps(P[i], settings)
+        except ParameterError as exc:
+            errors[i] = str(exc)
+    return counts, errors
 
 
 def _check_types(plant, settings, initial):

@@ -18,6 +18,7 @@ row with status ``"invalid"``, not an error of the study.
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from typing import Literal
@@ -25,7 +26,8 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ParameterError
-from .runner import DEFAULT_CHUNK_SIZE, StudyPlan, Variant, run_chunk
+from .plan import LazyVariants
+from .runner import StudyPlan, Variant, run_chunk
 from .sweep import base_value, format_value
 
 __all__ = [
@@ -116,6 +118,19 @@ def sample_variant(base, dists: list[Distribution], seed: int, k: int,
     return Variant(overrides=overrides, params=params, seed=seed, sample=k, label=f"sample {k}")
 
 
+@dataclass(frozen=True)
+class _Sampler:
+    """``sampler(k)``: sample k of a Monte Carlo study (:func:`sample_variant`)."""
+
+    base: object
+    dists: tuple
+    seed: int
+    bases: dict
+
+    def __call__(self, k: int) -> Variant:
+        return sample_variant(self.base, list(self.dists), self.seed, k, self.bases)
+
+
 def _check_seed(seed) -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError(f"seed = {seed!r}: valid range seed ≥ 0 (an integer)")
@@ -123,7 +138,7 @@ def _check_seed(seed) -> int:
 
 
 def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: int = 0,
-            name: str | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+            name: str | None = None, chunk_size: int | None = None,
             traces: bool = False) -> StudyPlan:
     """A :class:`~flexarm.studies.runner.StudyPlan` of ``samples`` Monte Carlo samples."""
     dists = [d if isinstance(d, Distribution) else parse_distribution(d) for d in dists]
@@ -143,9 +158,12 @@ def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: 
     from ..io.design import perturb
 
     perturb(base, [f"{k}={format_value(float(b))}" for k, b in bases.items()])
-    variants = tuple(sample_variant(base, dists, seed, k, bases) for k in range(int(samples)))
     config = {"distributions": [d.describe() for d in dists], "samples": int(samples),
               "seed": seed}
+    # sample k from (seed, k) when its chunk runs: a plan of 10⁷ samples holds none of them
+    exact = json.dumps([[d.key, d.kind, d.a, d.b] for d in dists] + [seed, int(samples)])
+    variants = LazyVariants(int(samples), _Sampler(base, tuple(dists), seed, bases),
+                            fingerprint=f"mc {exact}")
     return StudyPlan(kind="mc", name=name or f"{base.name}-mc", base=base, variants=variants,
                      config=config, chunk_size=chunk_size, traces=traces)
 

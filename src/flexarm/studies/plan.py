@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,31 @@ from ..sim.status import Status
 
 
 
-DEFAULT_CHUNK_SIZE = 32
+#: the default work of one chunk, in simulated samples (runs × duration / T): about two
+#: seconds of the lockstep kernel on 2 cores (≈ 9 000 paper runs of 10 s a second, a run's
+#: cost is close to proportional to its samples), so that a chunk keeps the kernel busy,
+#: its rows and part file cost little beside it, and a killed study loses seconds
+CHUNK_SAMPLES = 16_000_000
+
+#: bounds of the default chunk size: at least this many runs (a chunk fills the lockstep
+#: kernel's blocks on every core) …
+MIN_CHUNK_SIZE = 32
+
+#: … and, when that allows it, at least this many chunks (progress moves, and a Dask
+#: cluster's workers share them)
+MIN_CHUNKS = 8
+
+MAX_CHUNK_SIZE = 100_000
+
+
+def default_chunk_size(n_runs: int, n_samples: int) -> int:
+    """Runs per chunk of a study of ``n_runs`` runs of ``n_samples`` samples each:
+    :data:`CHUNK_SAMPLES` of work, at most ``n_runs / MIN_CHUNKS`` (rounded up), at least
+    :data:`MIN_CHUNK_SIZE`. A function of the plan alone (it keys the study's directory)."""
+    by_work = math.ceil(CHUNK_SAMPLES / max(1, int(n_samples)))
+    by_count = math.ceil(int(n_runs) / MIN_CHUNKS)
+    return int(min(MAX_CHUNK_SIZE, max(MIN_CHUNK_SIZE, min(by_work, by_count))))
+
 
 MANIFEST = "manifest.json"
 
@@ -47,6 +72,32 @@ class Variant:
     sample: int | None = None
     label: str = ""
 
+class LazyVariants(Sequence):
+    """A study's variants made when asked for, from their index alone: ``make(k)`` is
+    variant k (a Monte Carlo sample from its seed and k). A study of 10⁶ runs holds its
+    chunk's variants, not all of them; ``fingerprint`` (what determines every variant,
+    besides the base scenario) keys the plan instead of every variant's overrides."""
+
+    def __init__(self, n: int, make, fingerprint: str):
+        self._n = int(n)
+        self._make = make
+        self.fingerprint = fingerprint
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return tuple(self._make(k) for k in range(*i.indices(self._n)))
+        k = int(i) + self._n if int(i) < 0 else int(i)
+        if not 0 <= k < self._n:
+            raise IndexError(f"variant {i} of {self._n}")
+        return self._make(k)
+
+    def __iter__(self):
+        return (self._make(k) for k in range(self._n))
+
+
 @dataclass(frozen=True)
 class StudyPlan:
     """A base scenario, its variants and how to cut them into chunks."""
@@ -54,17 +105,21 @@ class StudyPlan:
     kind: str                     # "sweep", "mc" or "paper"
     name: str
     base: Any                     # flexarm.io.scenario.Scenario
-    variants: tuple[Variant, ...]
+    variants: tuple[Variant, ...] | LazyVariants
     config: dict = field(default_factory=dict)   # JSON-able description (in the manifest)
-    chunk_size: int = DEFAULT_CHUNK_SIZE
+    chunk_size: int | None = None  # None: by work, default_chunk_size
     traces: bool = False
 
     def __post_init__(self):
         if not self.variants:
             raise ParameterError(f"study {self.name!r}: no runs (the study has 0 variants)")
-        if not (isinstance(self.chunk_size, int) and 1 <= self.chunk_size <= 100_000):
+        if self.chunk_size is None:  # with traces: runs one by one, traces held per chunk
+            object.__setattr__(self, "chunk_size", MIN_CHUNK_SIZE if self.traces else
+                               default_chunk_size(len(self.variants), self.base.sim.n_ticks + 1))
+        if not (isinstance(self.chunk_size, int) and not isinstance(self.chunk_size, bool)
+                and 1 <= self.chunk_size <= MAX_CHUNK_SIZE):
             raise ParameterError(f"chunk_size = {self.chunk_size!r}: valid range "
-                                 "1 ≤ chunk_size ≤ 100000")
+                                 f"1 ≤ chunk_size ≤ {MAX_CHUNK_SIZE}")
 
     @property
     def n_chunks(self) -> int:
@@ -86,8 +141,11 @@ class StudyPlan:
                 "config": self.config}
         h.update(json.dumps(head, sort_keys=True, default=str).encode())
         h.update(scenario_to_toml(self.base).encode())
-        for v in self.variants:
-            h.update(json.dumps([v.overrides, v.seed, v.sample, v.label]).encode())
+        if isinstance(self.variants, LazyVariants):
+            h.update(f"lazy {self.variants.fingerprint}".encode())
+        else:
+            for v in self.variants:
+                h.update(json.dumps([v.overrides, v.seed, v.sample, v.label]).encode())
         return h.hexdigest()[:20]
 
 @dataclass

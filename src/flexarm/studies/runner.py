@@ -47,7 +47,6 @@ from ..errors import ParameterError
 
 from .chunk import run_chunk
 from .plan import (  # noqa: F401
-    DEFAULT_CHUNK_SIZE,
     MANIFEST,
     STATUSES,
     SUMMARY,
@@ -448,6 +447,8 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
                 df, tr = fut.result()
                 finish(futures[fut], df, tr)
         else:
+            # one stage after another: on a few cores the kernel has every core, and the
+            # Python of the next chunk beside it slowed it by more than it saved (measured)
             for i in todo:
                 start, vs = plan.chunk(i)
                 df, tr = run_chunk(plan.base, vs, start, parallel=True, threads=workers,

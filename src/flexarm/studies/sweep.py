@@ -26,7 +26,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ParameterError
-from .runner import DEFAULT_CHUNK_SIZE, StudyPlan, Variant
+from .runner import StudyPlan, Variant
 
 __all__ = ["MAX_RUNS", "Axis", "base_value", "format_value", "parse_axis", "sweep_plan"]
 
@@ -172,7 +172,7 @@ def parse_axis(text: str, base) -> Axis:
 
 
 def sweep_plan(base, axes: list[Axis] | list[str], *, mode: Literal["grid", "oat"] = "grid",
-               name: str | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+               name: str | None = None, chunk_size: int | None = None,
                traces: bool = False, labels: bool = True) -> StudyPlan:
     """A :class:`~flexarm.studies.runner.StudyPlan` of a grid or one-at-a-time sweep.
 
