@@ -16,8 +16,10 @@ reference (the machine is shared: CPU steal varies within minutes). Both rates a
 with their ratio; the goals of the issue (≥ 85 % of the kernel at N = 100 000, ≥ 80 % at
 20 000; peak memory at 100 000 at most 1.5× that at 10 000) are printed as met or not —
 this is a script, never a test that fails on wall-clock time. The last line is one JSON
-object: ``kernel_runs_per_s``, and per N ``runs_per_s``, ``fraction_of_kernel``,
-``seconds``, ``peak_mb``::
+object: ``kernel_runs_per_s``, ``kernel_runs_per_cpu_s``, and per N ``runs_per_s``,
+``fraction_of_kernel`` (wall), ``fraction_of_kernel_cpu`` (CPU time of all threads, the
+steadier measure when other machines' load steals cycles), ``seconds``, ``cpu_seconds``,
+``peak_mb``::
 
     python benchmarks/bench_study.py [--sizes 10000 20000 100000] [--kernel-runs 10000]
 
@@ -58,19 +60,30 @@ def _prepared(n: int):
                          metric_windows=(base.metrics.t_c, base.metrics.t_p))
 
 
-def kernel_rate(n: int) -> float:
-    """Runs per second of the lockstep kernel alone on ``n`` prepared variants."""
+def kernel_rate(n: int) -> tuple[float, float]:
+    """Runs per second (wall, and per CPU-second of all threads) of the lockstep kernel
+    alone on ``n`` prepared variants."""
     from flexarm.sim.batch import run_prepared
 
     run_prepared(_prepared(64), kernel="lockstep")  # loaded and warm
     prepared = _prepared(n)
+    c0 = _cpu_self()
     t0 = time.perf_counter()
     run_prepared(prepared, kernel="lockstep")
-    return n / (time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    return n / wall, n / (_cpu_self() - c0)
 
 
-def end_to_end(n: int) -> tuple[float, float]:
-    """(wall seconds, peak resident MB) of ``flexarm mc … -n n`` in a subprocess."""
+def _cpu_self() -> float:
+    import resource
+
+    u = resource.getrusage(resource.RUSAGE_SELF)  # every thread of this process
+    return u.ru_utime + u.ru_stime
+
+
+def end_to_end(n: int) -> tuple[float, float, float]:
+    """(wall seconds, peak resident MB, CPU seconds) of ``flexarm mc … -n n`` in a
+    subprocess."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "flexarm", "mc", "paper-08", "--dist", DIST, "-n", str(n),
                "--seed", str(SEED), "-o", str(Path(tmp) / "mc"), "-q"]
@@ -83,9 +96,11 @@ def end_to_end(n: int) -> tuple[float, float]:
         if proc.returncode != 0:
             raise SystemExit(f"flexarm mc -n {n} failed ({proc.returncode}): {err or out}")
         parts = len(list((Path(tmp) / "mc" / "parts").glob("*.parquet")))
+    cpu = usage.ru_utime + usage.ru_stime
     print(f"  end to end N = {n:>7}: {seconds:7.2f} s, {n / seconds:7.0f} runs/s, "
-          f"peak {usage.ru_maxrss / 1024:6.0f} MB, {parts} part files", flush=True)
-    return seconds, usage.ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
+          f"{n / cpu:7.0f} runs per CPU-s, peak {usage.ru_maxrss / 1024:6.0f} MB, "
+          f"{parts} part files", flush=True)
+    return seconds, usage.ru_maxrss / 1024, cpu  # ru_maxrss is in KiB on Linux
 
 
 def main(argv=None) -> None:
@@ -97,22 +112,31 @@ def main(argv=None) -> None:
     import numba
 
     print(f"paper-08, {DIST}, {numba.config.NUMBA_NUM_THREADS} threads", flush=True)
-    k1 = kernel_rate(args.kernel_runs)
-    print(f"  kernel only (N = {args.kernel_runs}): {k1:7.0f} runs/s", flush=True)
+    k1, c1 = kernel_rate(args.kernel_runs)
+    print(f"  kernel only (N = {args.kernel_runs}): {k1:7.0f} runs/s, {c1:7.0f} runs per CPU-s",
+          flush=True)
     e2e = {n: end_to_end(n) for n in args.sizes}
-    k2 = kernel_rate(args.kernel_runs)
-    print(f"  kernel only again:          {k2:7.0f} runs/s", flush=True)
-    kernel = max(k1, k2)
-    out = {"kernel_runs_per_s": round(kernel, 1), "threads": numba.config.NUMBA_NUM_THREADS}
-    print(f"reference: the better kernel rate, {kernel:.0f} runs/s")
-    for n, (seconds, peak) in e2e.items():
+    k2, c2 = kernel_rate(args.kernel_runs)
+    print(f"  kernel only again:          {k2:7.0f} runs/s, {c2:7.0f} runs per CPU-s",
+          flush=True)
+    kernel, kernel_cpu = max(k1, k2), max(c1, c2)
+    out = {"kernel_runs_per_s": round(kernel, 1),
+           "kernel_runs_per_cpu_s": round(kernel_cpu, 1),
+           "threads": numba.config.NUMBA_NUM_THREADS}
+    print(f"reference: the better kernel rate, {kernel:.0f} runs/s ({kernel_cpu:.0f} per "
+          "CPU-s); the CPU-time fraction is the steadier one on a shared machine")
+    for n, (seconds, peak, cpu) in e2e.items():
         frac = n / seconds / kernel
+        frac_cpu = n / cpu / kernel_cpu
         goal = GOALS.get(n)
         verdict = "" if goal is None else (f" (goal ≥ {goal:.0%}: "
                                            f"{'met' if frac >= goal else 'NOT met'})")
-        print(f"  N = {n:>7}: {frac:6.1%} of the kernel{verdict}")
+        print(f"  N = {n:>7}: {frac:6.1%} of the kernel's wall rate{verdict}, "
+              f"{frac_cpu:6.1%} of its CPU rate")
         out[str(n)] = {"runs_per_s": round(n / seconds, 1), "fraction_of_kernel": round(frac, 3),
-                       "seconds": round(seconds, 2), "peak_mb": round(peak, 1)}
+                       "fraction_of_kernel_cpu": round(frac_cpu, 3),
+                       "seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2),
+                       "peak_mb": round(peak, 1)}
     if 10_000 in e2e and 100_000 in e2e:
         ratio = e2e[100_000][1] / e2e[10_000][1]
         print(f"  peak memory 100 000 / 10 000: {ratio:.2f}× (goal ≤ {MEMORY_GOAL}×: "

@@ -39,6 +39,11 @@ _PUBLIC = {
     "simulate_batch": "flexarm.sim.batch",
     "simulate": "flexarm.sim.engine",
     "SimulationResult": "flexarm.sim.result",
+    "run": "flexarm.jobs",
+    "sweep": "flexarm.jobs",
+    "monte_carlo": "flexarm.jobs",
+    "study": "flexarm.jobs",
+    "compare": "flexarm.jobs",
     "Status": "flexarm.sim.status",
 }
 

@@ -48,8 +48,8 @@ def run(
     """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more) and the task
     verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
-        from .. import __version__
         from ..io.scenario import run_scenario, scenario_metrics
+        from ..jobs import run_summary
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
@@ -65,13 +65,7 @@ def run(
         from ..analysis.verdict import run_verdict
 
         verdict = run_verdict(s, result, metrics)
-        summary = {
-            "scenario": s.name, **record, "message": result.message,
-            "contact_ratio": s.plant.environment.contact_ratio,
-            "observer": getattr(s.controller, "observer", None),
-            "desired_force_N": s.controller.desired_force,
-            "verdict": verdict.to_dict(), "flexarm_version": __version__,
-        }
+        summary = run_summary(s, result, metrics, verdict)  # what flexarm.run(...).metrics is
         if as_json:
             typer.echo(json.dumps(summary))
         else:

@@ -53,6 +53,11 @@ class SimulationResult:
     internal_units: dict[str, tuple[str, str]] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=lambda: {n: u for n, u, _ in SIGNALS})
     long_names: dict[str, str] = field(default_factory=lambda: {n: d for n, _, d in SIGNALS})
+    #: filled in by :func:`flexarm.run`: the record ``flexarm run --json`` prints (metrics,
+    #: message, verdict as a dict), the task verdict and the scenario that ran
+    metrics: dict | None = None
+    verdict: Any = None
+    scenario: Any = None
 
     # ---------------------------------------------------------------- access
     @property

@@ -127,8 +127,17 @@ class StudyPlan:
 
     def chunk(self, i: int) -> tuple[int, tuple[Variant, ...]]:
         """(index of the first run, variants) of chunk i."""
-        start = i * self.chunk_size
+        start = self.chunk_start(i)
         return start, self.variants[start:start + self.chunk_size]
+
+    def chunk_start(self, i: int) -> int:
+        """The index of the first run of chunk i (its variants not made)."""
+        return i * self.chunk_size
+
+    def chunk_runs(self, i: int) -> int:
+        """The number of runs of chunk i."""
+        start = self.chunk_start(i)
+        return min(self.chunk_size, len(self.variants) - start)
 
     def key(self) -> str:
         """Hash of everything that determines the results and the file layout."""

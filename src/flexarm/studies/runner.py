@@ -90,11 +90,20 @@ def read_table(directory) -> Any:
     return pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True).sort_values(
         "run", ignore_index=True)
 
+def _in_notebook() -> bool:
+    if "ipykernel" not in sys.modules:  # not a Jupyter kernel: rich is not even imported
+        return False
+    from rich.console import Console
+
+    return Console().is_jupyter
+
+
 class _Progress:
-    """A rich progress bar (runs done, rate, time left); silent when not on a terminal."""
+    """A rich progress bar (runs done, rate, time left) on a terminal or in a Jupyter
+    notebook; silent elsewhere (a pipe, a log file)."""
 
     def __init__(self, total: int, done: int, enabled: bool, title: str):
-        self.enabled = enabled and sys.stdout.isatty()
+        self.enabled = enabled and (sys.stdout.isatty() or _in_notebook())
         self._p = None
         if not self.enabled:
             return
@@ -422,7 +431,7 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
     def finish(i, df, tr):
         nonlocal done_runs
         if directory is not None:
-            _write_part(directory, i, plan.chunk(i)[0], df, tr)
+            _write_part(directory, i, plan.chunk_start(i), df, tr)
         parts[i] = df
         if tr is not None:
             traces[i] = tr

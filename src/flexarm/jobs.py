@@ -1,0 +1,207 @@
+"""The command line's jobs as Python functions, for scripts and notebooks.
+
+Each takes a scenario — a shipped name (``"paper-08"``), a TOML path or a
+:class:`~flexarm.io.scenario.Scenario` — and ``overrides={key: value}``, the keys of
+``flexarm run --set`` with Python values (``{"plant.link.tip_mass": 2.0,
+"sim.duration": 5.0}``), and returns objects to keep working with::
+
+    import flexarm
+
+    r = flexarm.run("paper-08")
+    r.metrics["e_p_deg"], r.verdict.passed
+    table = flexarm.monte_carlo("paper-08", dist={"plant.link.tip_mass": "rel(5%)"},
+                                samples=8, seed=1)
+    table = flexarm.sweep("paper-08", grid={"controller.desired_force": [15.0, 20.0]})
+
+The numbers are the command line's: ``flexarm run --json`` prints :attr:`run`'s
+``metrics``, ``flexarm mc``/``sweep`` write the table these return (tests pin them equal).
+Studies (``sweep``, ``monte_carlo``, ``study``) write nothing unless given a
+``directory`` (then they resume like the command); ``progress=None`` shows a progress bar
+on a terminal or in a notebook, ``False`` silences it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["compare", "monte_carlo", "run", "study", "sweep"]
+
+
+def _toml_literal(key: str, value) -> str:
+    """A Python value as the TOML literal ``--set`` takes (strings quoted)."""
+    from .studies.sweep import format_value
+
+    if isinstance(value, str):
+        import json
+
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, (bool, int, float)) or hasattr(value, "dtype"):
+        return format_value(value)
+    raise ParameterError(f"overrides[{key!r}] = {value!r}: give a number, a bool or a string "
+                         "(as flexarm run --set takes)")
+
+
+def _set_items(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
+    """``{key: value}`` (or ``["key=value", …]``, as the command line) → ``--set`` items."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        return [f"{k}={_toml_literal(k, v)}" for k, v in overrides.items()]
+    if isinstance(overrides, str):
+        raise ParameterError(f"overrides = {overrides!r}: give a mapping {{key: value}} or a "
+                             "list of 'key=value' items")
+    return [str(o) for o in overrides]
+
+
+def scenario_of(scenario, overrides=None):
+    """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario, with the
+    overrides applied (as ``--set``)."""
+    from .io.scenario import Scenario, apply_overrides, load_scenario
+
+    if isinstance(scenario, Scenario):
+        s = scenario
+    elif isinstance(scenario, (str, Path)):
+        s = load_scenario(scenario)
+    else:
+        raise ParameterError(f"scenario = {scenario!r}: give a shipped name ('paper-08'), a "
+                             ".toml path or a flexarm Scenario")
+    sets = _set_items(overrides)
+    return apply_overrides(s, sets) if sets else s
+
+
+def _progress(progress) -> bool:
+    return True if progress is None else bool(progress)
+
+
+# ------------------------------------------------------------------------------ one run
+def run_summary(s, result, metrics, verdict) -> dict:
+    """The record of one run: ``flexarm run --json``'s object (metrics, message, the
+    scenario's λ, observer and F_d, the verdict as a dict, the flexarm version)."""
+    from . import __version__
+
+    return {
+        "scenario": s.name, **metrics.to_dict(), "message": result.message,
+        "contact_ratio": s.plant.environment.contact_ratio,
+        "observer": getattr(s.controller, "observer", None),
+        "desired_force_N": s.controller.desired_force,
+        "verdict": verdict.to_dict(), "flexarm_version": __version__,
+    }
+
+
+def run(scenario, overrides=None, *, raise_on_failure: bool = False):
+    """Simulate a scenario; returns its :class:`~flexarm.sim.result.SimulationResult` with
+    ``.metrics`` (the keys of ``flexarm run --json``), ``.verdict``
+    (:class:`~flexarm.analysis.verdict.Verdict`) and ``.scenario`` filled in.
+
+    A run that diverges or fails is returned with its status and message (its verdict says
+    so); ``raise_on_failure=True`` raises :class:`~flexarm.errors.SimulationError` instead.
+    """
+    from .analysis.verdict import run_verdict
+    from .io.scenario import run_scenario, scenario_metrics
+
+    s = scenario_of(scenario, overrides)
+    result = run_scenario(s, raise_on_failure=raise_on_failure)
+    metrics = scenario_metrics(s, result)
+    verdict = run_verdict(s, result, metrics)
+    return dataclasses.replace(result, metrics=run_summary(s, result, metrics, verdict),
+                               verdict=verdict, scenario=s)
+
+
+# ------------------------------------------------------------------------------ studies
+def _table(result):
+    """A study's table with what made it in ``attrs`` (its kind, key, config, directory)."""
+    table = result.table
+    table.attrs = {"study": result.plan.kind, "name": result.plan.name,
+                   "key": result.plan.key(), "config": result.plan.config,
+                   "directory": None if result.directory is None else str(result.directory),
+                   "summary": result.summary()}
+    return table
+
+
+def sweep(scenario, grid: Mapping[str, Sequence] | Sequence[str], *, mode: str = "grid",
+          overrides=None, directory=None, workers: int | None = None, scheduler=None,
+          chunk_size: int | None = None, progress=None):
+    """A sweep (``flexarm sweep``): ``grid={key: [values]}`` (or ``["key=v1,v2", …]`` as
+    ``--grid`` takes them, relative ``-20%,0%,+20%`` and ``lin(a,b,n)`` included), the full
+    grid or ``mode="oat"`` (one at a time). Returns the table (a pandas DataFrame, one row
+    per run, the columns of ``runs.parquet``)."""
+    from .studies.runner import run_plan
+    from .studies.sweep import sweep_plan
+
+    base = scenario_of(scenario, overrides)
+    if isinstance(grid, Mapping):
+        axes = [f"{k}={','.join(_toml_literal(k, v) for v in values)}"
+                for k, values in grid.items()]
+    else:
+        axes = list(grid)
+    plan = sweep_plan(base, axes, mode=mode, chunk_size=chunk_size)
+    return _table(run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
+                           progress=_progress(progress)))
+
+
+def monte_carlo(scenario, dist: Mapping[str, str] | Sequence[str], *, samples: int,
+                seed: int = 0, overrides=None, directory=None, workers: int | None = None,
+                scheduler=None, chunk_size: int | None = None, progress=None):
+    """A Monte Carlo study (``flexarm mc``): ``dist={key: "rel(5%)"}`` (``uniform(a, b)``,
+    ``normal(mean, std)``, ``rel(p%)``, ``relnormal(p%)``), ``samples`` runs, each seeded
+    from (``seed``, its index). Returns the table (a pandas DataFrame, one row per sample,
+    the columns of ``runs.parquet``)."""
+    from .studies.montecarlo import mc_plan
+    from .studies.runner import run_plan
+
+    base = scenario_of(scenario, overrides)
+    dists = ([f"{k}={v}" for k, v in dist.items()] if isinstance(dist, Mapping)
+             else list(dist))
+    plan = mc_plan(base, dists, samples=samples, seed=seed, chunk_size=chunk_size)
+    return _table(run_plan(plan, directory=directory, workers=workers, scheduler=scheduler,
+                           progress=_progress(progress)))
+
+
+def study(name: str, *, scenario=None, overrides=None, duration: float | None = None,
+          directory=None, workers: int | None = None, scheduler=None, progress=None):
+    """One of the paper's robustness studies (``flexarm study``: environment, payload,
+    motor, payload-motor, observer) on ``scenario`` (default paper-08): returns its
+    :class:`~flexarm.studies.paper.StudyReport` (``.claims`` beside our numbers,
+    ``.table``, ``.figures``)."""
+    from .io.scenario import Scenario, scenario_to_toml
+    from .studies.paper import run_paper_study
+
+    sets = _set_items(overrides)
+    path = None
+    if isinstance(scenario, Scenario):  # the study reads a file: write this one down
+        import tempfile
+
+        tmp = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False, encoding="utf-8")
+        with tmp:
+            tmp.write(scenario_to_toml(scenario))
+        path = scenario = tmp.name
+    try:
+        return run_paper_study(name, workers=workers, scheduler=scheduler,
+                               progress=_progress(progress), duration=duration,
+                               directory=directory, sets=sets,
+                               scenario=None if scenario is None else str(scenario))
+    finally:
+        if path is not None:
+            Path(path).unlink(missing_ok=True)
+
+
+def compare(scenario, controllers: Sequence[str] | None = None, *, overrides=None,
+            robustness: bool = False, mc: int = 0, seed: int = 0,
+            params: Mapping[str, Mapping] | None = None, progress=None):
+    """Every controller of ``controllers`` (registered names, default the built-in
+    battery) on one scenario (``flexarm compare``); returns the
+    :class:`~flexarm.evaluation.compare.Comparison` (``.table()``, per-controller runs)."""
+    from .evaluation.compare import DEFAULT_CONTROLLERS
+    from .evaluation.compare import compare as _compare
+
+    s = scenario_of(scenario, overrides)
+    say = None if progress is False else (lambda line: print(line, file=sys.stderr))
+    return _compare(s, tuple(controllers) if controllers else DEFAULT_CONTROLLERS,
+                    robustness=robustness, mc=mc, seed=seed,
+                    params=dict(params) if params else None, progress=say)
