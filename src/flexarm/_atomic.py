@@ -74,10 +74,13 @@ def atomic_write(path, write: Callable[[Path], None]) -> Path:
     try:
         write(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno is not None:
+            # a write that failed half-way (disk full, I/O error) says which file it was
+            raise OSError(exc.errno, f"{exc.strerror or exc} (writing {path})") from exc
         raise
     return path

@@ -43,6 +43,7 @@ def test_bracketed_help_text_is_shown_literally(name):
 def test_the_known_brackets_are_there():
     shown = {n: _flat(CliRunner().invoke(app, [n, "--help"], env={"COLUMNS": "400"}).output)
              for n in ("sweep", "study", "stability")}
-    assert "[default: about two seconds of compute" in shown["sweep"] and "flexarm[dask]" in shown["sweep"]
+    assert "[default: about two seconds of compute" in shown["sweep"]
+    assert "flexarm[dask]" in shown["sweep"]
     assert "Shorter runs [s]" in shown["study"]
     assert "sups [s]" in shown["stability"]

@@ -43,9 +43,35 @@ def test_arrays_and_names():
 
 
 def test_nan_and_division_by_zero_give_numbers_not_errors():
-    assert math.isnan(value("e_p_deg / 0 * 0"))
-    assert math.isinf(value("e_p_deg / time_saturated_s"))
-    assert math.isinf(value("10.0 ** 400"))   # floats: no giant integers, no hang
+    import ast
+
+    from flexarm.tuning.expr import Objective
+
+    def unchecked(text):  # evaluated as a tree, past the parse-time checks below
+        return Objective(text, ast.parse(text, mode="eval"), ("e_p_deg",)).evaluate(M)
+
+    assert math.isnan(unchecked("e_p_deg / 0 * 0"))
+    assert math.isinf(value("e_p_deg / time_saturated_s"))   # M: never saturated
+    assert math.isinf(unchecked("10.0 ** 400 + e_p_deg"))   # floats: no giant integers
+
+
+@pytest.mark.parametrize(("text", "why"), [
+    ("e_p_deg / 0 * 0", "never finite"),
+    ("10.0 ** 400 + e_p_deg", "never finite"),
+    ("9**9**9**9", "reads no metric"),
+    ("2.5", "reads no metric"),
+    ("0 * e_p_deg + 1", "cannot rank trials"),
+    ("e_p_deg - e_p_deg", "cannot rank trials"),
+])
+def test_an_objective_that_cannot_rank_trials_is_refused(text, why):
+    with pytest.raises(ParameterError, match=why):
+        parse_objective(text, METRIC_NAMES)
+
+
+@pytest.mark.parametrize("text", ["max(e_p_deg, 1)", "min(e_f_N, 0.5) + rmsv_V",
+                                  "e_p_deg / time_saturated_s", "abs(e_p_deg - 1) ** 0.5"])
+def test_objectives_that_rank_are_kept(text):
+    assert parse_objective(text, METRIC_NAMES).names
 
 
 @pytest.mark.parametrize(("text", "what"), [

@@ -70,7 +70,7 @@ def tune_(
                                     run_tune)
 
         quiet = _quiet(quiet)
-        _output(output)
+        _output(output, create=False)  # made when the tuning starts: a refusal leaves none
         r = get_recipe(recipe) if recipe else {}
         if robust not in AGGREGATES:
             raise _Exit(EXIT_BAD_INPUT, f"--robust {robust!r}: valid values are "

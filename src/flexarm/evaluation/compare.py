@@ -296,6 +296,11 @@ def _monte_carlo(controller, scenario, plants) -> dict:
             "worst": stat(lambda v: np.max(np.abs(v)))}
 
 
+#: the most Monte Carlo samples of ``compare(mc=…)`` (each controller's are one batch in
+#: memory: their plants and rows; ``flexarm mc`` streams larger studies in chunks)
+MAX_MC = 100_000
+
+
 def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc: int = 0,
             seed: int = 0, params: dict[str, dict] | None = None, progress=None,
             on_ready=None) -> Comparison:
@@ -314,8 +319,10 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     if not names:
         raise ParameterError("compare: no controller named (valid: any of "
                              "`flexarm.control.registry.available()`)")
-    if isinstance(mc, bool) or not isinstance(mc, int) or mc < 0:
-        raise ParameterError(f"compare: mc = {mc!r}: valid values are integers ≥ 0")
+    if isinstance(mc, bool) or not isinstance(mc, int) or not 0 <= mc <= MAX_MC:
+        raise ParameterError(f"compare: mc = {mc!r}: valid range 0 ≤ mc ≤ {MAX_MC} (the "
+                             "samples of every controller are held in one batch; for more, "
+                             "run flexarm mc per controller)")
     params = params or {}
     unknown = sorted(set(params) - set(names))
     if unknown:

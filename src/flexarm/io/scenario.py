@@ -115,6 +115,9 @@ def _locate(name_or_path) -> tuple[str, str, str]:
     looks_like_path = (isinstance(name_or_path, Path) or str(name_or_path).endswith(".toml")
                        or "/" in str(name_or_path) or "\\" in str(name_or_path))
     if p.is_file() or looks_like_path:
+        if p.is_dir():
+            raise ParameterError(f"scenario {str(p)!r} is a directory: give a scenario .toml "
+                                 "file or a shipped name (flexarm list)")
         if not p.is_file():
             raise ParameterError(f"scenario file {str(p)!r} does not exist")
         try:

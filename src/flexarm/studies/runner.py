@@ -83,12 +83,23 @@ def read_table(directory) -> Any:
     directory = Path(directory)
     final = directory / TABLE
     if final.is_file():
-        return pd.read_parquet(final)
+        return _read_parquet(final, pd)
     parts = sorted((directory / "parts").glob("part-*.parquet"))
     if not parts:
         raise ParameterError(f"{directory}: no study results here (no {TABLE}, no parts/)")
-    return pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True).sort_values(
+    return pd.concat([_read_parquet(p, pd) for p in parts], ignore_index=True).sort_values(
         "run", ignore_index=True)
+
+
+def _read_parquet(path: Path, pd):
+    """A study's Parquet file, or a ParameterError naming it (a truncated or foreign file
+    is bad input: pyarrow raises several kinds on one)."""
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError, TypeError) as exc:  # ArrowInvalid is a ValueError
+        raise ParameterError(f"{path}: not a readable Parquet table ({type(exc).__name__}: "
+                             f"{' '.join(str(exc).split())[:160]})") from None
+
 
 def _in_notebook() -> bool:
     if "ipykernel" not in sys.modules:  # not a Jupyter kernel: rich is not even imported

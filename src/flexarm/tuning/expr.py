@@ -66,7 +66,35 @@ def parse_objective(text: str, metrics: Iterable[str]) -> Objective:
         raise _err(text, f"not an expression ({exc.msg})") from None
     names: list[str] = []
     _check(tree.body, text, set(known), names)
-    return Objective(text=text, tree=tree, names=tuple(names))
+    objective = Objective(text=text, tree=tree, names=tuple(names))
+    _check_depends(objective)
+    return objective
+
+
+#: metric values an objective is tried on before any trial: each name its own value,
+#: log-uniform in [1e-3, 1e3] (metrics are errors, voltages, times: mostly positive)
+_PROBES = 16
+
+
+def _check_depends(objective: Objective) -> None:
+    """Refuse an objective that reads no metric, that is never finite (``e_p_deg/0``, an
+    overflow) or that does not change with the metrics it reads (``0*e_p_deg``): a tuning
+    on it would report a best trial chosen by nothing."""
+    text = objective.text
+    if not objective.names:
+        raise _err(text, "it reads no metric: a constant does not depend on the gains")
+    rng = np.random.default_rng(0)
+    values = []
+    for _ in range(_PROBES):
+        probe = {n: float(10.0 ** rng.uniform(-3.0, 3.0)) for n in objective.names}
+        values.append(objective.evaluate(probe))
+    finite = [v for v in values if math.isfinite(v)]
+    if not finite:
+        raise _err(text, "it is never finite (tried on metric values from 1e-3 to 1e3: a "
+                   "division by zero or an overflow?)")
+    if len(set(finite)) == 1:
+        raise _err(text, f"it is {finite[0]:g} whatever the metrics {', '.join(objective.names)}"
+                   " (tried on values from 1e-3 to 1e3): it cannot rank trials")
 
 
 def _check(node: ast.AST, text: str, known: set[str], names: list[str]) -> None:

@@ -250,10 +250,18 @@ def _open(problem: TuneProblem, directory: Path, worker: int):
     optuna = _quiet_optuna()
     url = f"sqlite:///{(directory / DB_NAME).resolve()}"
     # several processes on one SQLite file: wait for a writer instead of failing at once
-    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
     name = f"tune-{problem.key()}"
-    others = [s.study_name for s in optuna.study.get_all_study_summaries(storage)
-              if s.study_name != name]
+    try:
+        storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+        others = [s.study_name for s in optuna.study.get_all_study_summaries(storage)
+                  if s.study_name != name]
+    except Exception as exc:  # sqlalchemy's DatabaseError and the like: a file not ours
+        if "DatabaseError" not in type(exc).__name__ and "database" not in str(exc).lower():
+            raise
+        first = " ".join(str(getattr(exc, "orig", exc)).split())[:160]
+        raise ParameterError(f"{directory / DB_NAME}: not a readable tuning database "
+                             f"({first}); delete it to start the tuning again, or give "
+                             "another directory (-o)") from None
     if others:
         raise ParameterError(f"-o {directory}: it holds another tuning study ({others[0]}: "
                              "a different scenario, space, objective or uncertainty set); "

@@ -1,0 +1,81 @@
+"""Rough edges by kind, as a user meets them (the CLI in a subprocess): bad input is one
+line naming the file or the parameter, exit 2, and leaves no directory behind."""
+
+from __future__ import annotations
+
+import errno
+import subprocess
+import sys
+
+import pytest
+
+from flexarm._atomic import atomic_write
+
+
+def _flexarm(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "flexarm", *args], capture_output=True,
+                          text=True, timeout=600, cwd=cwd)
+
+
+def _one_line_error(out, *needles):
+    assert out.returncode == 2, (out.returncode, out.stdout, out.stderr)
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("flexarm: error: "), out.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+
+
+@pytest.mark.parametrize("objective, why", [
+    ("e_p_deg/0", "never finite"),
+    ("9**9**9**9", "reads no metric"),
+    ("1", "reads no metric"),
+    ("0*rmsv_V", "cannot rank trials"),
+])
+def test_an_objective_that_cannot_rank_trials_is_refused(tmp_path, objective, why):
+    out = _flexarm("tune", "paper-08", "-n", "2", "-p", "controller.k_s=0.01:10:log",
+                   "--objective", objective, "-o", "T",
+                   cwd=tmp_path)
+    _one_line_error(out, objective, why)
+    assert not (tmp_path / "T").exists()
+
+
+def test_a_damaged_tuning_database_is_named(tmp_path):
+    (tmp_path / "T").mkdir()
+    (tmp_path / "T" / "tune.db").write_bytes(b"this is not SQLite" * 100)
+    out = _flexarm("tune", "paper-08", "-n", "1", "--set", "sim.duration=5.0", "-p",
+                   "controller.k_s=0.01:10:log", "-o", "T",
+                   cwd=tmp_path)
+    _one_line_error(out, "tune.db", "not a readable tuning database")
+
+
+def test_a_damaged_study_table_is_named(tmp_path):
+    made = _flexarm("mc", "paper-08", "--dist", "plant.link.tip_mass=rel(5%)", "-n", "2",
+                    "--set", "sim.duration=5.0", "-o", "study", "-q", cwd=tmp_path)
+    assert made.returncode == 0, made.stderr
+    (tmp_path / "study" / "runs.parquet").write_bytes(b"PAR1x")  # 5 bytes: truncated
+    out = _flexarm("plot", "study", "-o", "figs", cwd=tmp_path)
+    _one_line_error(out, "runs.parquet", "not a readable Parquet table")
+
+
+def test_a_directory_is_not_a_scenario(tmp_path):
+    (tmp_path / "d.toml").mkdir()
+    _one_line_error(_flexarm("run", "d.toml", cwd=tmp_path), "d.toml", "is a directory")
+
+
+def test_compare_monte_carlo_is_capped(tmp_path):
+    out = _flexarm("compare", "paper-08", "-c", "apidsmc", "--mc", "20000000", "-o", "C",
+                   cwd=tmp_path)
+    _one_line_error(out, "mc = 20000000", "valid range 0 ≤ mc ≤ 100000")
+    assert not (tmp_path / "C").exists()
+
+
+def test_a_failed_write_names_its_file(tmp_path):
+    def full(tmp):
+        tmp.write_text("half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    target = tmp_path / "run.nc"
+    with pytest.raises(OSError) as exc:
+        atomic_write(target, full)
+    assert exc.value.errno == errno.ENOSPC and str(target) in str(exc.value)
+    assert not list(tmp_path.iterdir())  # nothing half-written
