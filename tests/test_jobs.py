@@ -66,6 +66,13 @@ def test_study_and_compare_return_their_objects():
     assert row["e_p_deg"] == one.metrics["e_p_deg"] and row["status"] == "completed"
 
 
+def test_stability_is_the_cli_json():
+    check = flexarm.stability("paper-08", SHORT)
+    cli = json.loads(_cli("stability", "paper-08", "--set", "sim.duration=5.0", "--json"))
+    assert check.report.to_dict() == cli
+    assert check.figure().axes and check.result.status == "completed"
+
+
 def test_overrides_and_scenarios_are_checked():
     with pytest.raises(ParameterError, match=r"overrides\['sim.duration'\] = \[5\]"):
         flexarm.run("paper-08", {"sim.duration": [5]})

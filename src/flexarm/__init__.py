@@ -44,6 +44,7 @@ _PUBLIC = {
     "monte_carlo": "flexarm.jobs",
     "study": "flexarm.jobs",
     "compare": "flexarm.jobs",
+    "stability": "flexarm.jobs",
     "Status": "flexarm.sim.status",
 }
 

@@ -30,7 +30,7 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["compare", "monte_carlo", "run", "study", "sweep"]
+__all__ = ["StabilityCheck", "compare", "monte_carlo", "run", "stability", "study", "sweep"]
 
 
 def _toml_literal(key: str, value) -> str:
@@ -205,3 +205,31 @@ def compare(scenario, controllers: Sequence[str] | None = None, *, overrides=Non
     return _compare(s, tuple(controllers) if controllers else DEFAULT_CONTROLLERS,
                     robustness=robustness, mc=mc, seed=seed,
                     params=dict(params) if params else None, progress=say)
+
+
+# ------------------------------------------------------------------------------ §4 check
+@dataclasses.dataclass(frozen=True)
+class StabilityCheck:
+    """The paper's §4 conditions and bounds for a run (``flexarm stability``): ``report``
+    (:class:`~flexarm.analysis.stability.StabilityReport`; ``report.to_dict()`` is the
+    command's ``--json``), the ``traces`` behind it and the ``result`` of the run;
+    :meth:`figure` draws |ẽ| and |σ| against their bounds."""
+
+    report: Any
+    traces: dict
+    result: Any
+
+    def figure(self):
+        from .analysis.stability import stability_figure
+
+        return stability_figure(self.report, self.traces)
+
+
+def stability(scenario, overrides=None, *, t_start: float | None = None) -> StabilityCheck:
+    """The §4 check of an APIDSMC scenario (eqs. 48–53 beside the simulated sups), over
+    the window from ``t_start`` (default: the command's)."""
+    from .analysis.stability import scenario_stability
+
+    report, traces, result = scenario_stability(scenario_of(scenario, overrides),
+                                                t_start=t_start)
+    return StabilityCheck(report=report, traces=traces, result=result)
