@@ -32,4 +32,4 @@ def test_all_extra_names_every_optional_feature():
     optional = tomllib.loads(pyproject.read_text())["project"]["optional-dependencies"]
     (spec,) = optional["all"]
     named = set(re.fullmatch(r"flexarm\[(.*)\]", spec).group(1).split(","))
-    assert named == set(optional) - {"all", "test"}
+    assert named == set(optional) - {"all", "test", "docs"}  # environments, not features
