@@ -79,3 +79,15 @@ def test_a_failed_write_names_its_file(tmp_path):
         atomic_write(target, full)
     assert exc.value.errno == errno.ENOSPC and str(target) in str(exc.value)
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_tune_with_dist_has_default_robust_samples():
+    from flexarm.io.scenario import load_scenario
+    from flexarm.tuning.robust import DEFAULT_ROBUST_SAMPLES, uncertainty_set
+
+    s = load_scenario("paper-08")
+    runs = uncertainty_set(s, dists=["plant.link.tip_mass=rel(50%)"])
+    assert len(runs) == 1 + DEFAULT_ROBUST_SAMPLES
+    assert len(uncertainty_set(s, dists=["plant.link.tip_mass=rel(50%)"], samples=3)) == 4
+    with pytest.raises(Exception, match="valid range ≥ 1 with --dist"):
+        uncertainty_set(s, dists=["plant.link.tip_mass=rel(50%)"], samples=0)

@@ -23,8 +23,9 @@ def tune_(
     dist: list[str] | None = typer.Option(
         None, "--dist", metavar="KEY=DIST", help="Robust over Monte Carlo samples of the true "
         "plant, as flexarm mc: plant.link.tip_mass=rel(50%). Repeatable."),
-    robust_samples: int = typer.Option(0, "--robust-samples", min=0, metavar="N",
-                                       help="Samples of --dist (seeded by --seed)."),
+    robust_samples: int | None = typer.Option(None, "--robust-samples", min=0, metavar="N",
+                                              help="Samples of --dist (seeded by --seed) "
+                                                   "\\[default 16 with --dist]."),
     corners: str | None = typer.Option(
         None, "--corners", metavar="SET", help="Robust over the corners of the paper's studies: "
         "paper (§6.2–6.5), paper-claims (§6.3–6.5) or a list: payload,motor; a study's runs "

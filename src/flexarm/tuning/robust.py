@@ -122,11 +122,19 @@ def corner_variants(base, names) -> list[Variant]:
     return out
 
 
-def uncertainty_set(base, *, dists=(), samples: int = 0, seed: int = 0,
+#: Monte Carlo samples of ``--dist`` when ``--robust-samples`` is not given: each trial
+#: runs them all in one batch (with the nominal run), 16 draws cost about what one
+#: 10-s run costs ten times over, and are enough for the worst case to move with the gains
+DEFAULT_ROBUST_SAMPLES = 16
+
+
+def uncertainty_set(base, *, dists=(), samples: int | None = None, seed: int = 0,
                     corners=None) -> list[Variant]:
-    """Nominal run first, then the Monte Carlo samples, then the paper's corners."""
+    """Nominal run first, then the Monte Carlo samples (``samples`` of ``dists``; default
+    :data:`DEFAULT_ROBUST_SAMPLES`), then the paper's corners."""
     variants = [NOMINAL]
     if dists:
+        samples = DEFAULT_ROBUST_SAMPLES if samples is None else samples
         if samples < 1:
             raise ParameterError(f"--robust-samples {samples}: valid range ≥ 1 with --dist")
         from ..studies.montecarlo import mc_plan
