@@ -33,3 +33,9 @@ def test_all_extra_names_every_optional_feature():
     (spec,) = optional["all"]
     named = set(re.fullmatch(r"flexarm\[(.*)\]", spec).group(1).split(","))
     assert named == set(optional) - {"all", "test", "docs"}  # environments, not features
+
+
+def test_the_package_is_typed():
+    from importlib.resources import files
+
+    assert files("flexarm").joinpath("py.typed").is_file()
