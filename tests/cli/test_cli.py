@@ -257,7 +257,7 @@ def test_run_another_controller_with_figures(tmp_path):
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert summary["observer"] is None
-    assert summary["verdict"]["lambda_off_bounds"] is True  # not applicable: passes
+    assert summary["verdict"]["lambda_off_bounds"] is None  # not applicable (as in compare)
     assert not any("λ̂" in f for f in summary["verdict"]["failures"])
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert names == ["fig7.png", "fig8.png", "metrics.json", "scenario.toml"]

@@ -62,7 +62,7 @@ class Verdict:
     not_saturated: bool
     time_saturated_s: float | None
     saturation_limit_s: float
-    lambda_off_bounds: bool
+    lambda_off_bounds: bool | None   # None: the controller estimates no λ (does not apply)
     lambda_hat_final: float | None
     lambda_bounds: tuple[float, float]
     tracking_ok: bool
@@ -83,8 +83,9 @@ class Verdict:
 
     def columns(self) -> dict[str, bool]:
         """The study table's verdict columns."""
+        # a study's columns are booleans: a verdict that does not apply does not fail
         return dict(zip(VERDICT_COLUMNS, (self.passed, self.contact_made, self.force_regulated,
-                                          self.not_saturated, self.lambda_off_bounds,
+                                          self.not_saturated, self.lambda_off_bounds is not False,
                                           self.tracking_ok), strict=True))
 
     def line(self) -> str:
@@ -128,7 +129,8 @@ def _judge(*, status, t_contact, force_err, force_tol, basis, t_sat, sat_limit, 
     return Verdict(status=status, contact_made=contact, contact_time_s=t_contact,
                    force_regulated=force, force_error_max_N=force_err, force_tolerance_N=force_tol,
                    force_basis=basis, not_saturated=saturation, time_saturated_s=t_sat,
-                   saturation_limit_s=sat_limit, lambda_off_bounds=not pinned,
+                   saturation_limit_s=sat_limit,
+                   lambda_off_bounds=None if bounds is None else not pinned,
                    lambda_hat_final=lam, lambda_bounds=(lo, hi),
                    tracking_ok=tracking, tracking_error_max_deg=track,
                    tracking_tolerance_deg=track_tol, failures=tuple(failures))
@@ -160,10 +162,18 @@ def verdict_from_metrics(metrics: dict, scenario, *, force_error_max: float | No
                   t_sat=_finite(metrics.get("time_saturated_s")),
                   sat_limit=SATURATED_FRACTION * t_f,
                   lam=_finite(metrics.get("lambda_hat_final")),
-                  bounds=((float(c.contact_ratio_min), float(c.contact_ratio_max))
-                          if hasattr(c, "contact_ratio_min") else None),
+                  bounds=_lambda_bounds(c),
                   track=_finite(metrics.get("free_tracking_error_max_deg")),
                   track_tol=TRACKING_TOL_DEG, desired_force=F_d)
+
+
+def _lambda_bounds(controller) -> tuple[float, float] | None:
+    """The projection bounds of λ̂ of a controller that estimates λ (it logs ``lambda_hat``
+    and has bounds), else None: the λ̂ verdict does not apply to it."""
+    if "lambda_hat" not in tuple(getattr(controller, "internal_names", ()) or ()) \
+            or not hasattr(controller, "contact_ratio_min"):
+        return None
+    return float(controller.contact_ratio_min), float(controller.contact_ratio_max)
 
 
 def run_verdict(scenario, result, metrics=None) -> Verdict:

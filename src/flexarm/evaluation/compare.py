@@ -167,16 +167,12 @@ def _metrics(scenario, result) -> dict:
                          desired_force=scenario.controller.desired_force).to_dict()
 
 
-def _verdict(scenario, result, metrics: dict, has_lambda: bool) -> dict:
-    """The task verdict of `flexarm run`; λ̂ is judged only for controllers that estimate it."""
+def _verdict(scenario, result, metrics: dict) -> dict:
+    """The task verdict of `flexarm run` (λ̂ judged only for controllers that estimate it:
+    ``lambda_off_bounds`` is None for the others, as there)."""
     from ..analysis.verdict import run_verdict
 
-    d = run_verdict(scenario, result, metrics).to_dict()
-    if not has_lambda:
-        d["failures"] = [f for f in d["failures"] if not f.startswith("λ̂")]
-        d["lambda_off_bounds"] = None
-        d["passed"] = not d["failures"]
-    return d
+    return run_verdict(scenario, result, metrics).to_dict()
 
 
 def _summary(scenario, controller, result) -> dict:
@@ -187,7 +183,8 @@ def _summary(scenario, controller, result) -> dict:
             "contact_ratio": scenario.plant.environment.contact_ratio,
             "observer": getattr(controller, "observer", None),
             "desired_force_N": float(controller.desired_force),
-            "verdict": _verdict(scenario, result, m, "lambda_hat" in result.internals),
+            "verdict": _verdict(scenario.model_copy(update={"controller": controller}),
+                                result, m),
             "flexarm_version": __version__}
 
 
