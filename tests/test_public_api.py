@@ -39,3 +39,22 @@ def test_the_package_is_typed():
     from importlib.resources import files
 
     assert files("flexarm").joinpath("py.typed").is_file()
+
+
+def test_readme_python_jobs_run_as_written(tmp_path):
+    """The README's block of Python jobs, as a user pastes it (a fresh interpreter)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    text = readme.read_text(encoding="utf-8")
+    start = text.index("The command line's jobs are Python functions too")
+    block = text[text.index("```python\n", start) + len("```python\n"):]
+    block = block[:block.index("```")]
+    assert "flexarm.monte_carlo(" in block and "flexarm.stability(" in block
+    out = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    e_p, passed = out.stdout.split()[:2]
+    assert float(e_p) > 0 and passed in ("True", "False")
