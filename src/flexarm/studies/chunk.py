@@ -76,8 +76,8 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     This is the unit of work of a study (a Dask task): self-contained, deterministic,
     its rows independent of how the study was cut into chunks. ``kernel``: the batch kernel
     (:func:`flexarm.sim.batch.simulate_batch`'s; the study picks one for all its chunks).
-    The stages — :func:`prepare_chunk`, :func:`run_kernels`, :func:`chunk_table` — may also
-    run apart (a local study prepares the next chunk while the kernel runs this one).
+    Its stages, in order: :func:`prepare_chunk` (Python), :func:`run_kernels` (compiled),
+    :func:`chunk_table` (Python).
     """
     work = prepare_chunk(base, variants, start)
     df = chunk_table(work, run_kernels(work, parallel=parallel, threads=threads,
@@ -136,7 +136,7 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
 def run_kernels(work: ChunkWork, *, parallel: bool = True, threads: int | None = None,
                 kernel: str = "auto") -> list:
     """The compiled half of a chunk: one :class:`~flexarm.sim.batch.BatchResult` per group
-    (the GIL released: other Python threads run meanwhile)."""
+    of runs that share their settings."""
     from ..sim.batch import choose_kernel, run_prepared
 
     results = []
