@@ -200,8 +200,8 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     # the blocks (variants) go to numba's threads one at a time as each is free, not in
-    # equal shares fixed up front: a thread slowed by another process, by the study's
-    # Python beside it, or given the variants that run longest does not hold the rest up
+    # equal shares fixed up front: a thread slowed by another process, or given the
+    # variants that run longest, does not hold the rest up
     # (each block writes only its own rows: the numbers do not depend on who ran it)
     chunk_before = numba.set_parallel_chunksize(1) if parallel else None
     try:
