@@ -91,3 +91,14 @@ def test_tune_with_dist_has_default_robust_samples():
     assert len(uncertainty_set(s, dists=["plant.link.tip_mass=rel(50%)"], samples=3)) == 4
     with pytest.raises(Exception, match="valid range ≥ 1 with --dist"):
         uncertainty_set(s, dists=["plant.link.tip_mass=rel(50%)"], samples=0)
+
+
+def test_a_typo_under_plant_is_reported_once_at_its_line(tmp_path):
+    (tmp_path / "typo.toml").write_text("[plant.link]\ntipmass = 2.0\n")
+    out = _flexarm("run", "typo.toml", cwd=tmp_path)
+    _one_line_error(out, "line 2: plant.link.tipmass: unknown key")
+    assert "nominal." not in out.stderr  # not echoed from the controller's model
+    (tmp_path / "both.toml").write_text("[plant.link]\ntipmass = 2.0\n"
+                                        "[nominal.link]\ntipmass = 3.0\n")
+    out = _flexarm("run", "both.toml", cwd=tmp_path)  # two mistakes: two messages
+    _one_line_error(out, "line 4: nominal.link.tipmass", "line 2: plant.link.tipmass")

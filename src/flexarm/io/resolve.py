@@ -319,8 +319,33 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     if errors:
         scenario = None
     if scenario is None:
-        fail(_format_errors(errors, deg_paths) or ["invalid scenario"])
+        fail(_without_echoes(_format_errors(errors, deg_paths), nominal_over)
+             or ["invalid scenario"])
     return scenario
+
+
+def _without_echoes(problems: list[str], nominal_over: dict) -> list[str]:
+    """One message per mistake: a [plant] key the controller's model follows is also in
+    the model; its error there (``nominal.link.tipmass``) echoes the one the user wrote
+    (``plant.link.tipmass``) and is dropped, unless [nominal] set that key itself."""
+    def written_in_nominal(path: list[str]) -> bool:
+        node = nominal_over
+        for part in path:
+            if not isinstance(node, dict) or part not in node:
+                return False
+            node = node[part]
+        return True
+
+    heads = {p.split(":", 1)[0].split(" = ", 1)[0] for p in problems}
+    out = []
+    for p in problems:
+        head = p.split(":", 1)[0].split(" = ", 1)[0]
+        rest = head.removeprefix("nominal.")
+        if (head.startswith("nominal.") and f"plant.{rest}" in heads
+                and not written_in_nominal(rest.split("."))):
+            continue
+        out.append(p)
+    return out
 
 def _parse_literal(raw: str, item: str):
     try:
