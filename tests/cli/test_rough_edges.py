@@ -102,3 +102,9 @@ def test_a_typo_under_plant_is_reported_once_at_its_line(tmp_path):
                                         "[nominal.link]\ntipmass = 3.0\n")
     out = _flexarm("run", "both.toml", cwd=tmp_path)  # two mistakes: two messages
     _one_line_error(out, "line 4: nominal.link.tipmass", "line 2: plant.link.tipmass")
+
+
+def test_an_empty_output_path_is_refused(tmp_path):
+    out = _flexarm("run", "paper-08", "--set", "sim.duration=5.0", "-q", "-o", "", cwd=tmp_path)
+    _one_line_error(out, "output '': an empty path")
+    assert not list(tmp_path.iterdir())  # nothing written into the working directory

@@ -73,6 +73,23 @@ def _errors(verbose: bool):
         raise typer.Exit(EXIT_SIM_FAILED) from None
 
 
+_PATH_OPTIONS = ("-o", "--output", "--csv")
+
+
+def _empty_path_given() -> bool:
+    """Whether the command line gave an output option an empty value: the shell's ``''``
+    reaches typer as ``Path('')``, which is ``Path('.')`` — the working directory."""
+    import sys
+
+    argv = sys.argv[1:]
+    for i, arg in enumerate(argv):
+        if arg in _PATH_OPTIONS and i + 1 < len(argv) and argv[i + 1] == "":
+            return True
+        if any(arg == f"{o}=" for o in _PATH_OPTIONS if o.startswith("--")):
+            return True
+    return False
+
+
 def _output(path: Path | None, *, directory: bool = True, create: bool = True) -> Path | None:
     """The one check of ``-o`` for every command, before any work: the directory (or the
     file's parent) is created if needed (unless ``create=False``: a study makes its own,
@@ -81,6 +98,10 @@ def _output(path: Path | None, *, directory: bool = True, create: bool = True) -
     the path and the reason."""
     if path is None:
         return None
+    if str(path) == "." and _empty_path_given():
+        raise _Exit(EXIT_BAD_INPUT, "output '': an empty path (it would write into the "
+                    "working directory); give a directory or file name, '.' for the "
+                    "working directory")
     from ..io.results import OutputError, check_writable
 
     try:
