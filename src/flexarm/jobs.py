@@ -41,7 +41,8 @@ def _toml_literal(key: str, value) -> str:
         import json
 
         return json.dumps(value)  # a TOML basic string
-    if isinstance(value, (bool, int, float)) or hasattr(value, "dtype"):
+    if isinstance(value, (bool, int, float)) or (hasattr(value, "dtype")
+                                                 and getattr(value, "ndim", 1) == 0):
         return format_value(value)
     raise ParameterError(f"overrides[{key!r}] = {value!r}: give a number, a bool or a string "
                          "(as flexarm run --set takes)")
