@@ -48,8 +48,7 @@ def run(
     """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more) and the task
     verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
-        from ..io.scenario import run_scenario, scenario_metrics
-        from ..jobs import run_summary
+        from ..jobs import run as run_job
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
@@ -59,13 +58,9 @@ def run(
         if csv is not None:
             _output(csv, directory=False)
         _compile_notice(s, verbose=verbose, quiet=quiet)
-        result = run_scenario(s)
-        metrics = scenario_metrics(s, result)
-        record = metrics.to_dict()
-        from ..analysis.verdict import run_verdict
-
-        verdict = run_verdict(s, result, metrics)
-        summary = run_summary(s, result, metrics, verdict)  # what flexarm.run(...).metrics is
+        result = run_job(s)  # flexarm.run: the command is a layer over it
+        summary = record = result.metrics  # flexarm run --json's object
+        verdict = result.verdict
         if as_json:
             typer.echo(json.dumps(summary))
         else:

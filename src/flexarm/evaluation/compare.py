@@ -159,33 +159,28 @@ def _num(x) -> float:
     return float("nan") if x is None else float(x)
 
 
-def _metrics(scenario, result) -> dict:
+def _paper_metrics(scenario, result):
     from ..analysis.metrics import paper_metrics
 
     return paper_metrics(result, t_c=scenario.metrics.t_c, t_p=scenario.metrics.t_p,
                          t_f=scenario.sim.duration,
-                         desired_force=scenario.controller.desired_force).to_dict()
+                         desired_force=scenario.controller.desired_force)
 
 
-def _verdict(scenario, result, metrics: dict) -> dict:
-    """The task verdict of `flexarm run` (λ̂ judged only for controllers that estimate it:
-    ``lambda_off_bounds`` is None for the others, as there)."""
-    from ..analysis.verdict import run_verdict
-
-    return run_verdict(scenario, result, metrics).to_dict()
+def _metrics(scenario, result) -> dict:
+    return _paper_metrics(scenario, result).to_dict()
 
 
 def _summary(scenario, controller, result) -> dict:
-    from .. import __version__
+    """The record `flexarm run --json` prints (:func:`flexarm.jobs.run_summary`), of
+    ``controller`` on ``scenario``: its verdict judged with that controller (λ̂ only for
+    one that estimates it)."""
+    from ..analysis.verdict import run_verdict
+    from ..jobs import run_summary
 
-    m = _metrics(scenario, result)
-    return {"scenario": scenario.name, **m, "message": result.message,
-            "contact_ratio": scenario.plant.environment.contact_ratio,
-            "observer": getattr(controller, "observer", None),
-            "desired_force_N": float(controller.desired_force),
-            "verdict": _verdict(scenario.model_copy(update={"controller": controller}),
-                                result, m),
-            "flexarm_version": __version__}
+    s = scenario.model_copy(update={"controller": controller})
+    metrics = _paper_metrics(scenario, result)
+    return run_summary(s, result, metrics, run_verdict(s, result, metrics))
 
 
 def _with(scenario, overrides):
