@@ -108,3 +108,76 @@ def test_an_empty_output_path_is_refused(tmp_path):
     out = _flexarm("run", "paper-08", "--set", "sim.duration=5.0", "-q", "-o", "", cwd=tmp_path)
     _one_line_error(out, "output '': an empty path")
     assert not list(tmp_path.iterdir())  # nothing written into the working directory
+
+
+@pytest.mark.parametrize("key, value, names", [
+    # a 1e-9 kg tip diverged at 4 ms; a 1e6 N m/rad link at first contact (Block III's
+    # fictitious arm past RK4's stability bound even at its 64 sub-steps)
+    ("plant.link.tip_mass", "1e-9", ("nominal.link.tip_mass = 1e-09 kg", "tip_mass ≳")),
+    ("plant.link.stiffness", "1e6", ("nominal.link.stiffness = 1000000.0", "stiffness ≲")),
+    ("plant.environment.stiffness", "1e8", ("nominal.environment.stiffness", "stiffness ≲")),
+])
+def test_a_model_too_stiff_for_the_fictitious_arm_is_refused(tmp_path, key, value, names):
+    out = _flexarm("run", "paper-08", "--set", f"{key}={value}", "-q", "-o", "o", cwd=tmp_path)
+    _one_line_error(out, "Block III's fictitious arm", "too stiff", *names)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_controller_that_turns_nan_is_named_not_the_plant():
+    from flexarm.params import SimSettings, plant_preset
+    from flexarm.sim.engine import simulate
+
+    class Broken:  # a Python controller whose command goes NaN at sample 5
+        def step(self, k, t, y):
+            return float("nan") if k >= 5 else 0.0
+
+    res = simulate(plant_preset("paper"), Broken(), SimSettings(duration=0.1), method="python")
+    assert res.status == "diverged"
+    assert "the controller's command voltage was non-finite" in res.message
+    assert "t = 0.005 s" in res.message
+
+
+def test_switching_the_controller_keeps_the_task_and_takes_its_defaults(tmp_path):
+    import json
+
+    out = _flexarm("run", "paper-08", "--set", "controller.kind=pd", "--set",
+                   "sim.duration=5.0", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr  # was: controller.kp: required key is missing
+    rec = json.loads(out.stdout)
+    assert rec["desired_force_N"] == 20.0 and rec["status"] == "completed"
+    assert rec["t_contact_s"] is not None  # the PD follows eq. (56) into the surface
+    out = _flexarm("run", "paper-08", "--set", "controller.desired_force=25", "--set",
+                   "controller.kind=explicit-force", "--set", "sim.duration=5.0", "--json",
+                   cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["desired_force_N"] == 25.0  # was: the default 20 N
+
+
+def test_a_beam_touching_at_its_tip_runs_with_the_lumped_model():
+    from flexarm.io.scenario import apply_overrides, load_scenario, run_scenario
+
+    s = apply_overrides(load_scenario("paper-08"), [
+        "plant.link_model=beam", "plant.environment.contact_ratio=1", "sim.duration=5.0"])
+    assert s.plant.link_model == "beam" and s.controller.nominal.link_model == "lumped"
+    assert s.controller.nominal.environment.contact_ratio == 0.95  # never read; valid
+    assert s.controller.nominal.link == s.plant.link
+    assert run_scenario(s).status == "completed"
+    with pytest.raises(Exception, match=r"nominal\.link_model = 'beam'"):
+        apply_overrides(s, ["nominal.link_model=beam"])  # said, not mapped
+
+
+def test_two_tunes_on_one_directory_report_the_same_study(tmp_path):
+    import json
+
+    pytest.importorskip("optuna")
+    args = [sys.executable, "-m", "flexarm", "tune", "paper-08", "-p", "controller.k0=10:400",
+            "-n", "4", "--set", "sim.duration=5.0", "-o", "T", "--json"]
+    procs = [subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    first, second = (json.loads(o) for o, _ in outs)
+    # was: the first to finish reported before the other's trials were in
+    assert first["n_trials"] == second["n_trials"] == 4
+    assert (first["best_trial"], first["best_value"]) == (second["best_trial"],
+                                                          second["best_value"])

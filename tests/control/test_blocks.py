@@ -187,3 +187,34 @@ def test_beam_nominal_is_refused_with_a_clear_error():
     beam = plant_preset("paper", contact_ratio=1.0, link_model="beam")
     with pytest.raises(ParameterError, match=r"nominal\.link_model = 'beam'"):
         APIDSMC(nominal=beam)
+
+
+def test_fictitious_arm_substeps_follow_the_links_own_rate():
+    """The tip's ω = √(c/(m l²)) of eq. (14) counts, not only the contact's rate: a
+    light tip (1e-4 kg) needs ω·T/0.25 = 5 sub-steps, not the contact's 1 at λ̂ = 0.5."""
+    from flexarm.estimation.fictitious_arm import (FICT_STEP_STIFFNESS, fict_matrix_inverse,
+                                                   fict_substeps, link_rate)
+    from flexarm.plant.lumped import plant_array
+
+    light = plant_preset("paper")
+    light = light.model_copy(update={"link": light.link.model_copy(update={"tip_mass": 1e-4})})
+    pn = plant_array(light)
+    c, m, length = light.link.stiffness, 1e-4, light.link.length
+    omega = math.sqrt(c / (m * length**2))
+    assert link_rate(pn) == pytest.approx(omega, rel=1e-12)  # τ = 0: ω itself
+    T = 1e-3
+    n = fict_substeps(pn, 0.5, T, fict_matrix_inverse(pn, 0.5))
+    assert n == math.ceil(T * omega / FICT_STEP_STIFFNESS) == 5
+    # the paper's arm (ω = 7.7 1/s) keeps the contact's count: 2 sub-steps at λ̂ = 0.8
+    pp = plant_array(plant_preset("paper"))
+    assert fict_substeps(pp, 0.8, T, fict_matrix_inverse(pp, 0.8)) == 2
+
+
+def test_a_nominal_too_stiff_for_the_fictitious_arm_is_refused_with_its_range():
+    plant = plant_preset("paper")
+    light = plant.model_copy(update={"link": plant.link.model_copy(update={"tip_mass": 1e-9})})
+    ctrl = APIDSMC.for_plant(light)
+    with pytest.raises(ParameterError, match=r"tip_mass = 1e-09 kg.*tip_mass ≳ 5\.8\de-09 kg"):
+        ctrl.parameter_vector(light, SimSettings())
+    ok = plant.model_copy(update={"link": plant.link.model_copy(update={"tip_mass": 6e-9})})
+    APIDSMC.for_plant(ok).parameter_vector(ok, SimSettings())  # just inside: accepted

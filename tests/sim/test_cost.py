@@ -33,8 +33,13 @@ def test_a_too_stiff_model_is_refused_naming_the_parameter_and_the_count(key, va
 
 
 def test_a_stiff_but_affordable_model_still_runs():
-    s = apply_overrides(BASE, ["sim.duration=5.0", "plant.link.stiffness=1e6"])
-    assert run_scenario(s).substeps <= MAX_AUTO_SUBSTEPS   # stiff but affordable: it runs
+    # the plant alone stiff (the controller's model the paper's: a nominal this stiff is
+    # refused, tests/cli/test_rough_edges.py)
+    s = apply_overrides(BASE, ["sim.duration=5.0", "plant.link.stiffness=1e6",
+                               f"nominal.link.stiffness={BASE.plant.link.stiffness!r}"])
+    res = run_scenario(s)
+    assert 1000 < res.substeps <= MAX_AUTO_SUBSTEPS   # stiff but affordable: it runs
+    assert res.status == "completed"
 
 
 def test_a_long_run_is_refused_before_its_log_is_allocated(monkeypatch):

@@ -29,9 +29,38 @@ class _Exit(Exception):
         self.code, self.message, self.label = code, message, label
 
 
+#: directories :func:`_output` created for this command (deepest last): a command that
+#: fails before writing into them removes them again (:func:`_errors`)
+_MADE: list[Path] = []
+
+
+def _remove_made_if_empty() -> None:
+    """A refusal leaves no directory: those :func:`_output` made and nothing filled."""
+    while _MADE:
+        path = _MADE.pop()
+        try:
+            path.rmdir()  # only an empty directory goes
+        except OSError:
+            pass
+
+
 @contextmanager
 def _errors(verbose: bool):
-    """Map exceptions to one line on stderr and an exit code."""
+    """Map exceptions to one line on stderr and an exit code; on any failure, remove the
+    output directories the command made and did not fill."""
+    try:
+        with _mapped_errors(verbose):
+            yield
+    except BaseException as exc:
+        if not (isinstance(exc, typer.Exit) and exc.exit_code == 0):
+            _remove_made_if_empty()
+        raise
+    finally:
+        _MADE.clear()
+
+
+@contextmanager
+def _mapped_errors(verbose: bool):
     from ..errors import ParameterError, SimulationError
 
     verbose = verbose or _flags().get("verbose", False)
@@ -104,10 +133,14 @@ def _output(path: Path | None, *, directory: bool = True, create: bool = True) -
                     "working directory")
     from ..io.results import OutputError, check_writable
 
+    target = Path(path) if directory else Path(path).parent
+    missing = [d for d in (target, *target.parents) if not d.exists()] if create else []
     try:
-        return check_writable(path, directory=directory, create=create)
+        checked = check_writable(path, directory=directory, create=create)
     except OutputError as exc:
         raise _Exit(EXIT_BAD_INPUT, str(exc)) from None
+    _MADE.extend(reversed(missing))  # parents first: removed deepest first
+    return checked
 
 
 def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,

@@ -30,6 +30,7 @@ from ..estimation.fictitious_arm import (
     F_NEV,
     F_S,
     FICT_MAX_SWITCHES,
+    check_fictitious_arm,
     F_DTHT,
     F_THC,
     F_THT,
@@ -443,6 +444,7 @@ class APIDSMC(ImpedanceTask, CompiledController):
         cp = np.zeros(NCP)
         cp[:NP] = _nominal_array(self.nominal)
         T = settings.sample_time
+        check_fictitious_arm(cp[:NP], self.contact_ratio_min, self.contact_ratio_max, T)
         cp[C_T] = T
         cp[C_K0], cp[C_K1] = self.k0, self.k1
         cp[C_ETA1], cp[C_ETA2], cp[C_ETA3] = self.eta1, self.eta2, self.eta3
@@ -477,6 +479,26 @@ class APIDSMC(ImpedanceTask, CompiledController):
             "k_s": t["k_s"], "k_st": t["k_st"], "boundary_layer": t["phi"],
             "observer_gain": t["dp_dsigma"], "learning_rate": t["alpha"] / 1e-3,
         }
+
+    @classmethod
+    def design_model(cls, design: dict, given: dict) -> dict:
+        """Block III's fictitious arm is the lumped link (eq. 27): a beam plant's model is
+        the lumped link of the same length, tip mass and stiffness, unless ``[nominal]``
+        names a link model itself (then a beam is refused). The model's contact ratio is
+        never read (λ̂ is estimated); a plant touching at its tip (λ = 1, beam only)
+        leaves it at the default upper bound of λ̂ so the lumped model stays valid."""
+        if not isinstance(design, dict):  # not a table: the scenario's check says so
+            return design
+        model = dict(design)
+        if model.get("link_model") == "beam" and "link_model" not in given:
+            model["link_model"] = "lumped"
+        env = model.get("environment")
+        if (model.get("link_model", "lumped") == "lumped" and isinstance(env, dict)
+                and isinstance(env.get("contact_ratio"), (int, float))
+                and env["contact_ratio"] >= 1.0):
+            model["environment"] = {**env, "contact_ratio":
+                                    cls.model_fields["contact_ratio_max"].default}
+        return model
 
     @classmethod
     def for_plant(cls, plant: PlantParams, **params) -> APIDSMC:

@@ -100,6 +100,15 @@ class CompiledController:
         return cls(**params)
 
     @classmethod
+    def design_model(cls, design: dict, given: dict) -> dict:
+        """The controller's model of the plant (its ``nominal``, as a plain table) from the
+        scenario's design plant ``design`` (the plant with ``[nominal]`` merged over it);
+        ``given`` is what ``[nominal]`` itself set. The default is the design plant; a
+        controller whose model is narrower maps the plant onto it here
+        (:meth:`flexarm.control.apidsmc.APIDSMC.design_model`)."""
+        return design
+
+    @classmethod
     def preset_defaults(cls, preset: str) -> dict:
         """Defaults that follow a scenario's parameter preset (``paper``, ``table1_si``);
         a scenario file's ``[controller]`` table is merged over them."""

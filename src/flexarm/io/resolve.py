@@ -300,7 +300,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
     design = _deep_merge(plant if isinstance(plant, dict) else base_plant,
                          drop_unread(nominal_over))
     if isinstance(controller, dict) and _has_model(ctrl_cls):
-        controller["nominal"] = design
+        narrow = getattr(ctrl_cls, "design_model", None)  # the controller's model of it
+        controller["nominal"] = (narrow(design, nominal_over if isinstance(nominal_over, dict)
+                                        else {}) if narrow is not None else design)
     full = {k: v for k, v in conv.items() if k not in _SECTIONS}  # unknown keys reach pydantic
     full.setdefault("name", default_name if default_name is not None else "")
     full["preset"] = preset
@@ -322,6 +324,21 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", default_name: str 
         fail(_without_echoes(_format_errors(errors, deg_paths), nominal_over)
              or ["invalid scenario"])
     return scenario
+
+
+def _task_of(s, kind) -> dict:
+    """The task the scenario sets (F_d, θd(t): ``flexarm.control.task.ForceTask``'s fields),
+    for the controller ``kind`` that replaces its own: the fields that controller has too.
+    Switching the controller keeps the task; everything else takes the new one's defaults."""
+    from ..control.registry import controller_class
+    from ..control.task import ForceTask
+
+    try:
+        fields = getattr(controller_class(kind), "model_fields", {})
+    except ParameterError:  # an unknown kind: scenario_from_dict names it
+        return {}
+    table = _plain(_scenario_table(s)).get("controller", {})
+    return {k: table[k] for k in ForceTask.model_fields if k in fields and k in table}
 
 
 def _without_echoes(problems: list[str], nominal_over: dict) -> list[str]:
@@ -436,7 +453,7 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
         data["name"], data["description"] = s.name, s.description
     new_kinds = [v for p, v, _ in parsed if p == ["controller", "kind"]]
     if new_kinds and new_kinds[-1] != s.controller_kind:  # another controller: its defaults
-        data["controller"] = {"kind": new_kinds[-1]}
+        data["controller"] = {"kind": new_kinds[-1], **_task_of(s, new_kinds[-1])}
     for path, value, item in parsed:
         _set_path(data, path, value, item)
     return scenario_from_dict(data, source="--set " + " ".join(repr(i) for _, _, i in parsed))

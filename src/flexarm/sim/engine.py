@@ -274,6 +274,12 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     K.finish(info, x_end, status, last, n, n_ev, mode[MODE_CONTACT], mode[MODE_SLIP], x)
 
 
+def _plant_state_sound(x_end: np.ndarray, settings: SimSettings) -> bool:
+    """Every state finite and well inside the divergence bound (an angle's and a rate's)."""
+    return bool(np.all(np.isfinite(x_end))
+                and np.max(np.abs(x_end), initial=0.0) <= settings.divergence_angle)
+
+
 def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant, settings,
                  controller, method, nsub, raise_on_failure, sensors, ma, p, mc):
     status = Status.from_code(info[K.I_STATUS]).value
@@ -297,11 +303,16 @@ def _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
             0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[int(info[K.I_SLIP])]
         values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
             model_of(p).state_names(p), x_end, strict=False))
-        if status == Status.DIVERGED:
+        t_good = max(last, 0) * settings.sample_time
+        stops = f"the log stops at the last good sample t = {t_good:.6g} s"
+        if status == Status.DIVERGED and _plant_state_sound(x_end, settings):
+            # (the state is in bounds, so what failed is_diverged was the controller's u)
+            message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): the controller's "
+                       f"command voltage was non-finite while the plant's state was sound "
+                       f"({values}); {stops}")
+        elif status == Status.DIVERGED:
             message = (f"diverged at t = {t_fail:.6g} s in mode ({mode}): state {values} "
-                       f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); the log "
-                       "stops at the last good sample "
-                       f"t = {max(last, 0) * settings.sample_time:.6g} s")
+                       f"(non-finite, or |angle| > {settings.divergence_angle:g} rad); {stops}")
         else:
             message = (f"failed at t = {t_fail:.6g} s in mode ({mode}): more than "
                        f"{settings.max_events_per_tick} mode switches within one sample "

@@ -341,6 +341,7 @@ def run_tune(problem: TuneProblem, directory, trials: int, *,
     study = open_study(problem, directory)
     if workers == 1:
         _work(problem, Path(directory), trials, threads, 0, on_trial, study)
+        _settle(problem, Path(directory), trials, threads, on_trial, study)
         return study
     import multiprocessing as mp
     import time
@@ -372,6 +373,26 @@ def run_tune(problem: TuneProblem, directory, trials: int, *,
     return study
 
 
+def _settle(problem, directory: Path, trials: int, threads, on_trial, study) -> None:
+    """Wait for the trials other processes on the same study still run (a second ``flexarm
+    tune`` on the same ``-o``), so every process reports the same finished study; a trial
+    whose process died is failed (:func:`_recover`) and its slot run here."""
+    import time
+
+    from optuna.trial import TrialState
+
+    while True:
+        running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+        if not running:
+            return
+        time.sleep(0.25)
+        with _lock(directory):
+            _recover(study, problem)
+        if on_trial is not None:
+            on_trial(study, len(completed(study)), trials)
+        _work(problem, directory, trials, threads, 0, on_trial, study)
+
+
 def _worker_main(problem, directory: str, trials: int, threads, worker: int) -> None:
     """A worker process: its own sampler seed, the shared storage."""
     _work(problem, Path(directory), trials, threads, worker, None,
@@ -385,20 +406,23 @@ def _claim(study, directory: Path, trials: int):
     with _lock(directory):
         n = len(study.get_trials(deepcopy=False,
                                  states=(TrialState.COMPLETE, TrialState.RUNNING)))
-        return study.ask() if n < trials else None
+        if n >= trials:
+            return None
+        trial = study.ask()
+        # whose it is, before the lock goes: another process's _recover reads it
+        trial.set_user_attr("pid", os.getpid())
+        trial.set_user_attr("host", socket.gethostname())
+        return trial
 
 
 def _work(problem, directory: Path, trials: int, threads, worker: int, on_trial, study) -> None:
     from optuna.trial import TrialState
 
-    host, pid = socket.gethostname(), os.getpid()
     while True:
         trial = _claim(study, directory, trials)
         if trial is None:
             return
         try:
-            trial.set_user_attr("pid", pid)
-            trial.set_user_attr("host", host)
             trial.set_user_attr("worker", worker)
             values = {p.key: p.suggest(trial) for p in problem.params}
             out = evaluate(problem, values, threads=threads)
