@@ -15,6 +15,7 @@ nav:
       - The paper's reproduction: tutorials/paper.md
       - Your own controller: tutorials/own-controller.md
       - Monte Carlo and sweeps: tutorials/monte-carlo.md
+      - Tuning the gains: tutorials/tuning.md
       - The stability check: tutorials/stability.md
   - The model: model.md
   - Conventions: conventions.md
@@ -32,6 +33,8 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.arithmatex
+hooks:
+  - docs/hooks/sphinx_roles.py
 plugins:
   - search
   - markdown-exec

@@ -82,3 +82,26 @@ def test_overrides_and_scenarios_are_checked():
         flexarm.run("paper-08", {"sim.duratoin": 5.0})
     s = flexarm.load_scenario("paper-08")
     assert flexarm.jobs.scenario_of(s, ["sim.duration=5.0"]).sim.duration == 5.0
+
+
+def test_tune_is_the_cli_study(tmp_path):
+    pytest.importorskip("optuna")
+    timing = ("trials_wall_s", "trials_compute_s")
+    t = flexarm.tune("paper-08", {"controller.k0": (10.0, 400.0)}, overrides=SHORT, trials=3,
+                     seed=2, progress=False)
+    cli = json.loads(_cli("tune", "paper-08", "-p", "controller.k0=10.0:400.0", "-n", "3",
+                          "--seed", "2", "--set", "sim.duration=5.0", "-o", str(tmp_path / "T"),
+                          "--json", "-q"))
+    assert {k: v for k, v in t.summary.items() if k not in timing} == \
+        {k: v for k, v in cli.items() if k not in timing}
+    assert t.summary["n_trials"] == 3 and len(t.trials) == 3 and t.directory is None
+    disk = pd.read_parquet(tmp_path / "T" / "trials.parquet")
+    pd.testing.assert_frame_equal(t.trials.drop(columns="duration_s"),
+                                  disk.drop(columns="duration_s"), check_exact=True)
+    assert t.best.controller.k0 == t.best_params["controller.k0"]
+    assert set(t.figures()) == {"convergence", "pareto"}
+    kept = flexarm.tune("paper-08", ["controller.k0=10.0:400.0"], overrides=SHORT, trials=3,
+                        seed=2, progress=False, directory=tmp_path / "py")
+    assert kept.best_value == t.best_value and (tmp_path / "py" / "best.toml") in kept.written
+    with pytest.raises(ParameterError, match=r"params\['controller.k0'\] = 5"):
+        flexarm.tune("paper-08", {"controller.k0": 5})

@@ -45,6 +45,8 @@ _PUBLIC = {
     "study": "flexarm.jobs",
     "compare": "flexarm.jobs",
     "stability": "flexarm.jobs",
+    "tune": "flexarm.jobs",
+    "Tuning": "flexarm.jobs",
     "Status": "flexarm.sim.status",
 }
 

@@ -30,7 +30,8 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["StabilityCheck", "compare", "monte_carlo", "run", "stability", "study", "sweep"]
+__all__ = ["StabilityCheck", "Tuning", "compare", "monte_carlo", "run", "stability", "study",
+           "sweep", "tune"]
 
 
 def _toml_literal(key: str, value) -> str:
@@ -206,6 +207,140 @@ def compare(scenario, controllers: Sequence[str] | None = None, *, overrides=Non
     return _compare(s, tuple(controllers) if controllers else DEFAULT_CONTROLLERS,
                     robustness=robustness, mc=mc, seed=seed,
                     params=dict(params) if params else None, progress=say)
+
+
+# ------------------------------------------------------------------------------ tuning
+@dataclasses.dataclass(frozen=True)
+class Tuning:
+    """A finished tuning study (``flexarm tune``): ``summary`` is the command's ``--json``
+    object (``best_value``, ``best_params``, ``n_trials``, ``baseline_value``, …),
+    ``trials`` its ``trials.parquet`` (one row per completed trial), ``best`` the best
+    feasible gains as a :class:`~flexarm.io.scenario.Scenario` (``best.toml``; None when
+    no trial completed), ``written`` the files left in ``directory`` (none without one)."""
+
+    summary: dict
+    trials: Any
+    best: Any
+    directory: Path | None
+    written: tuple[Path, ...]
+
+    @property
+    def best_params(self) -> dict:
+        """The best trial's values by scenario key."""
+        return dict(self.summary["best_params"])
+
+    @property
+    def best_value(self) -> float | None:
+        return self.summary["best_value"]
+
+    def figures(self) -> dict:
+        """``convergence`` (value per trial, best so far) and ``pareto`` (nominal against
+        robust value): matplotlib Figures."""
+        from .tuning.outputs import convergence_figure, pareto_figure
+
+        return {"convergence": convergence_figure(self.trials),
+                "pareto": pareto_figure(self.trials)}
+
+
+def _param_texts(params) -> list[str]:
+    """``params`` as ``--param`` texts: already texts, or a mapping key → (low, high),
+    (low, high, "log" | "int") or a list of choices."""
+    if not isinstance(params, Mapping):
+        if isinstance(params, str):
+            return [params]
+        return [str(p) for p in params]
+    out = []
+    for key, space in params.items():
+        if isinstance(space, tuple) and len(space) in (2, 3):
+            out.append(f"{key}=" + ":".join(str(x) for x in space))
+        elif isinstance(space, (list, tuple)):
+            out.append(f"{key}=" + ",".join(_toml_literal(key, c) for c in space))
+        else:
+            raise ParameterError(f"tune: params[{key!r}] = {space!r}: expected (low, high), "
+                                 "(low, high, 'log' | 'int') or a list of choices")
+    return out
+
+
+class _TuneBar:
+    """The trials done and the best value so far: a rich bar on a terminal or in a
+    notebook (stderr), nothing elsewhere."""
+
+    def __init__(self, total: int, enabled: bool):
+        from .studies.runner import _in_notebook
+
+        self._p = None
+        if not (enabled and (sys.stderr.isatty() or _in_notebook())):
+            return
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+        self._p = Progress("tune", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                           "[dim]{task.description}", console=Console(stderr=True),
+                           transient=True)
+        self._task = self._p.add_task("", total=total)
+        self._p.start()
+
+    def __call__(self, study, done: int, total: int) -> None:
+        if self._p is None:
+            return
+        try:
+            best = f"best {study.best_value:.4g}"
+        except ValueError:  # no trial complete yet
+            best = ""
+        self._p.update(self._task, completed=done, description=best)
+
+    def close(self) -> None:
+        if self._p is not None:
+            self._p.stop()
+
+
+def tune(scenario, params, *, overrides=None, objective: str | None = None,
+         trials: int = 20, dist: Mapping[str, str] | Sequence[str] | None = None,
+         robust_samples: int | None = None, corners=None, robust: str = "worst",
+         no_worse: Sequence[str] = (), max_saturation: float | None = None,
+         max_force_error: float | None = None, recipe: str | None = None, seed: int = 0,
+         workers: int = 1, directory=None, progress=None, on_start=None) -> Tuning:
+    """Tune a scenario's gains with CMA-ES (``flexarm tune``): returns a :class:`Tuning`.
+
+    ``params`` are the searched keys, as ``--param`` texts (``["controller.k_s=0.01:10:log"]``)
+    or a mapping (``{"controller.k_s": (0.01, 10, "log"), "controller.k0": (10, 400)}``);
+    ``objective`` an expression of the run's metrics (default ``e_p_deg + e_f_N/20``);
+    ``dist`` makes it robust over Monte Carlo samples of the plant (``{"plant.link.tip_mass":
+    "rel(50%)"}``, ``robust_samples`` of them, aggregated by ``robust``), ``corners`` over the
+    paper's study corners. With ``directory`` the study lives there (``tune.db``: a rerun
+    resumes, like the command) and its outputs are written; without, it runs in a temporary
+    directory that is removed. The first trial is always the scenario's own gains.
+    ``on_start(problem)``, if given, is called once the problem is checked, before the
+    first trial (the command line says there that it compiles).
+    """
+    import tempfile
+
+    from .tuning.outputs import best_scenario, summary, trials_table, write_outputs
+    from .tuning.study import completed, make_problem, run_tune
+
+    s = scenario_of(scenario, overrides)
+    dists = ([f"{k}={v}" for k, v in dist.items()] if isinstance(dist, Mapping)
+             else list(dist or ()))
+    problem = make_problem(s, _param_texts(params), objective=objective, dists=dists,
+                           robust_samples=robust_samples, corners=corners, robust=robust,
+                           seed=seed, no_worse=no_worse, max_saturation=max_saturation,
+                           max_force_error=max_force_error, recipe=recipe)
+    if on_start is not None:
+        on_start(problem)
+    scratch = tempfile.TemporaryDirectory(prefix="flexarm-tune-") if directory is None else None
+    where = Path(scratch.name if scratch is not None else directory)
+    bar = _TuneBar(trials, _progress(progress))
+    try:
+        study = run_tune(problem, where, trials, on_trial=bar, workers=workers)
+        done = completed(study)
+        written = tuple(write_outputs(problem, done, where)) if scratch is None else ()
+        return Tuning(summary=summary(problem, done), trials=trials_table(problem, done),
+                      best=best_scenario(problem, done),
+                      directory=None if scratch is not None else where, written=written)
+    finally:
+        bar.close()
+        if scratch is not None:
+            scratch.cleanup()
 
 
 # ------------------------------------------------------------------------------ §4 check

@@ -62,62 +62,29 @@ def tune_(
         except ImportError:
             raise _Exit(EXIT_BAD_INPUT, "flexarm tune needs Optuna and cmaes: pip install "
                         "'flexarm[tune]'") from None
-        from ..tuning.expr import parse_objective
-        from ..tuning.outputs import summary, write_outputs
-        from ..tuning.recipes import recipe as get_recipe
-        from ..tuning.robust import AGGREGATES, uncertainty_set
-        from ..tuning.space import check_space, parse_param
-        from ..tuning.study import (TuneProblem, check_no_worse, completed, objective_metrics,
-                                    run_tune)
+        from ..jobs import tune as tune_job
 
         quiet = _quiet(quiet)
         _output(output, create=False)  # made when the tuning starts: a refusal leaves none
-        r = get_recipe(recipe) if recipe else {}
-        if robust not in AGGREGATES:
-            raise _Exit(EXIT_BAD_INPUT, f"--robust {robust!r}: valid values are "
-                        f"{', '.join(AGGREGATES)}")
         s = _load(scenario, set_)
-        params = [parse_param(p) for p in (param or r.get("params", []))]
-        baseline = check_space(s, params)
-        obj = parse_objective(objective or r.get("objective", "e_p_deg + e_f_N/20"),
-                              objective_metrics())
-        variants = uncertainty_set(s, dists=list(dist or ()), samples=robust_samples, seed=seed,
-                                   corners=corners or r.get("corners"))
-        problem = TuneProblem(
-            base=s, params=tuple(params), objective=obj, variants=tuple(variants),
-            robust=robust, seed=seed, baseline=baseline,
-            no_worse=check_no_worse([n for x in (no_worse or r.get("no_worse", []))
-                                     for n in x.split(",") if n.strip()]),
-            max_saturation=max_saturation if max_saturation is not None
-            else r.get("max_saturation"),
-            max_force_error=max_force_error if max_force_error is not None
-            else r.get("max_force_error"))
-        _compile_notice(s, verbose=verbose, quiet=quiet, batch=True)
-        err = _console(stderr=True)
-        if quiet:
-            study = run_tune(problem, output, trials, workers=workers)
-        else:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-            with Progress("tune", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                          "[dim]{task.description}", console=err, transient=True) as bar:
-                task = bar.add_task("", total=trials)
-
-                def on_trial(st, done: int, total: int):
-                    bar.update(task, completed=done, description=_best_text(st))
-
-                study = run_tune(problem, output, trials, on_trial=on_trial, workers=workers)
-        done = completed(study)
-        written = write_outputs(problem, done, output)
-        payload = summary(problem, done)
+        # flexarm.tune: the command is a layer over it (compiling said once the input is good)
+        tuning = tune_job(s, list(param or ()), objective=objective, trials=trials,
+                          dist=list(dist or ()), robust_samples=robust_samples,
+                          corners=corners, robust=robust, no_worse=list(no_worse or ()),
+                          max_saturation=max_saturation, max_force_error=max_force_error,
+                          recipe=recipe, seed=seed, workers=workers, directory=output,
+                          progress=not quiet, on_start=lambda _: _compile_notice(
+                              s, verbose=verbose, quiet=quiet, batch=True))
+        payload, written = tuning.summary, tuning.written
         if as_json:
             typer.echo(json.dumps(payload))
         else:
             con = _console()
+            runs = payload["n_runs_per_trial"]
             con.print(f"{payload['n_trials']} trials ({payload['n_feasible']} feasible), "
-                      f"{len(variants)} runs each; objective {obj.text}"
-                      + (f", {robust} over {len(variants) - 1} perturbed plants"
-                         if len(variants) > 1 else ""), markup=False)
+                      f"{runs} runs each; objective {payload['objective']}"
+                      + (f", {robust} over {runs - 1} perturbed plants" if runs > 1 else ""),
+                      markup=False)
             con.print(f"scenario's own gains: {payload['baseline_value']!r}"
                       f"{'' if payload['baseline_feasible'] else ' (infeasible)'}", markup=False)
             con.print(f"best (trial {payload['best_trial']}): {payload['best_value']!r}"
@@ -131,9 +98,3 @@ def tune_(
             if not quiet:
                 con.print("wrote: " + ", ".join(map(str, written)), markup=False)
 
-
-def _best_text(study) -> str:
-    try:
-        return f"best {study.best_value:.4g}"
-    except ValueError:
-        return ""

@@ -81,6 +81,43 @@ def check_no_worse(names) -> tuple[str, ...]:
     return tuple(out)
 
 
+#: the objective when none is given (a recipe's, else this)
+DEFAULT_OBJECTIVE = "e_p_deg + e_f_N/20"
+
+
+def make_problem(s, params, *, objective: str | None = None, dists=(),
+                 robust_samples: int | None = None, corners=None, robust: str = "worst",
+                 seed: int = 0, no_worse=(), max_saturation: float | None = None,
+                 max_force_error: float | None = None, recipe: str | None = None) -> TuneProblem:
+    """The :class:`TuneProblem` of ``flexarm tune`` and :func:`flexarm.tune`: ``params``
+    the ``--param`` texts (``"controller.k_s=0.01:10:log"``), checked against the scenario
+    ``s``; a ``recipe``'s options are defaults that the others override."""
+    from .expr import parse_objective
+    from .recipes import recipe as get_recipe
+    from .robust import AGGREGATES, uncertainty_set
+    from .space import check_space, parse_param
+
+    r = get_recipe(recipe) if recipe else {}
+    if robust not in AGGREGATES:
+        raise ParameterError(f"--robust {robust!r}: valid values are {', '.join(AGGREGATES)}")
+    parsed = [parse_param(p) for p in (list(params or ()) or r.get("params", []))]
+    baseline = check_space(s, parsed)
+    obj = parse_objective(objective or r.get("objective", DEFAULT_OBJECTIVE), objective_metrics())
+    variants = uncertainty_set(s, dists=list(dists or ()), samples=robust_samples, seed=seed,
+                               corners=corners or r.get("corners"))
+    if isinstance(no_worse, str):
+        no_worse = [no_worse]
+    names = [n for x in (list(no_worse or ()) or r.get("no_worse", [])) for n in x.split(",")
+             if n.strip()]
+    return TuneProblem(
+        base=s, params=tuple(parsed), objective=obj, variants=tuple(variants), robust=robust,
+        seed=seed, baseline=baseline, no_worse=check_no_worse(names),
+        max_saturation=max_saturation if max_saturation is not None
+        else r.get("max_saturation"),
+        max_force_error=max_force_error if max_force_error is not None
+        else r.get("max_force_error"))
+
+
 def _design_key(key: str) -> str:
     # a plant key sets the design (plant and controller's model) as trial 0 does
     return "design." + key.removeprefix("plant.") if key.startswith("plant.") else key
