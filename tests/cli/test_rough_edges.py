@@ -181,3 +181,14 @@ def test_two_tunes_on_one_directory_report_the_same_study(tmp_path):
     assert first["n_trials"] == second["n_trials"] == 4
     assert (first["best_trial"], first["best_value"]) == (second["best_trial"],
                                                           second["best_value"])
+
+
+@pytest.mark.parametrize("command", [
+    ["study", "payload"],
+    ["mc", "paper-08", "--dist", "plant.link.tip_mass=rel(5%)", "-n", "4"],
+])
+def test_a_studys_workers_are_capped(tmp_path, command):
+    # was: accepted, and with --scheduler local that many worker processes
+    out = _flexarm(*command, "--workers", "100000", "-o", "o", cwd=tmp_path)
+    _one_line_error(out, "workers = 100000: valid range 1 ≤ workers ≤ 256")
+    assert not (tmp_path / "o").exists()

@@ -333,6 +333,8 @@ def _task_of(s, kind) -> dict:
     from ..control.registry import controller_class
     from ..control.task import ForceTask
 
+    if not isinstance(kind, str):  # not a name: scenario_from_dict says so
+        return {}
     try:
         fields = getattr(controller_class(kind), "model_fields", {})
     except ParameterError:  # an unknown kind: scenario_from_dict names it

@@ -101,6 +101,11 @@ def _read_parquet(path: Path, pd):
                              f"{' '.join(str(exc).split())[:160]})") from None
 
 
+#: the most workers a study takes: numba threads (clamped to the cores) or, with
+#: ``--scheduler local``, that many worker processes (like ``mc -n``, a count is capped)
+MAX_WORKERS = 256
+
+
 def _in_notebook() -> bool:
     if "ipykernel" not in sys.modules:  # not a Jupyter kernel: rich is not even imported
         return False
@@ -387,8 +392,9 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
         raise ImportError(f"studies need pandas and pyarrow ({exc}), core dependencies "
                           "of flexarm: reinstall it (pip install flexarm)") from None
 
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise ParameterError(f"workers = {workers!r}: valid range workers ≥ 1")
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
+        raise ParameterError(f"workers = {workers!r}: valid range 1 ≤ workers ≤ {MAX_WORKERS}"
+                             " (numba threads, at most the cores, or LocalCluster processes)")
     directory = Path(directory) if directory is not None else None
     key = plan.key()
     # connect first: a bad scheduler is bad input, and leaves no files behind
