@@ -16,6 +16,7 @@ nav:
       - Your own controller: tutorials/own-controller.md
       - Monte Carlo and sweeps: tutorials/monte-carlo.md
       - Tuning the gains: tutorials/tuning.md
+      - Identifying your arm: tutorials/identify.md
       - The stability check: tutorials/stability.md
   - The model: model.md
   - Conventions: conventions.md

@@ -46,6 +46,9 @@ _PUBLIC = {
     "compare": "flexarm.jobs",
     "stability": "flexarm.jobs",
     "tune": "flexarm.jobs",
+    "identify": "flexarm.identification.fit",
+    "excite": "flexarm.identification.excite",
+    "read_log": "flexarm.identification.log",
     "Tuning": "flexarm.jobs",
     "Status": "flexarm.sim.status",
 }

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import typer
 
-from . import compare, info, paper, plot, run, stability, studies, tune
+from . import compare, identify, info, paper, plot, run, stability, studies, tune
 from ._common import _QUIET, _VERBOSE
 
 app = typer.Typer(
@@ -58,6 +58,7 @@ for _name, _command in (("run", run.run), ("show", run.show), ("validate", run.v
                         ("stability", stability.stability_), ("replay", run.replay_),
                         ("report", paper.report_), ("versions", info.versions_),
                         ("compare", compare.compare_), ("tune", tune.tune_),
-                        ("plot", plot.plot_)):
+                        ("plot", plot.plot_), ("identify", identify.identify_),
+                        ("excite", identify.excite_)):
     app.command(_name)(_command)
 studies.register(app)
