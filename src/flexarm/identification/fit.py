@@ -29,6 +29,8 @@ without contact), a correlation above :data:`MAX_CORRELATION` or a condition num
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -270,13 +272,16 @@ class _Model:
         self.controller = VoltageReplay(voltage=log.voltage)
         self.measured = np.stack([log.signals[n] for n in self.signals])
         self.n_simulations = 0
+        self._count = threading.Lock()
+        self._executor = None
         self.failures: list[str] = []
 
     def simulate(self, z) -> dict[str, np.ndarray]:
         from ..sim.engine import simulate
 
         plant = _with_values(self.s.plant, self.params, np.asarray(z) * self.start)
-        self.n_simulations += 1
+        with self._count:
+            self.n_simulations += 1
         res = simulate(plant, self.controller, self.settings, initial=self.initial)
         n = len(self.log)
         out = {}
@@ -305,16 +310,30 @@ class _Model:
         z = np.asarray(z, dtype=float)
         if r0 is None:
             r0 = self.residuals(z)
-        J = np.empty((r0.size, z.size))
         hi = np.array([p.high for p in self.params]) / self.start
+        steps = []
         for j in range(z.size):
             h = FD_STEP * max(1.0, abs(z[j]))
-            if z[j] + h > hi[j]:
-                h = -h
-            zj = z.copy()
-            zj[j] += h
-            J[:, j] = (self.residuals(zj) - r0) / h
-        return J
+            steps.append(-h if z[j] + h > hi[j] else h)
+        points = [z + h * np.eye(z.size)[j] for j, h in enumerate(steps)]
+        # the columns as one batch: the compiled loop releases the GIL, so they run on
+        # every core at once (each column its own simulation; the numbers do not depend
+        # on the order)
+        columns = list(self._pool().map(self.residuals, points))
+        return np.stack([(c - r0) / h for c, h in zip(columns, steps, strict=True)], axis=1)
+
+    def _pool(self):
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._executor = ThreadPoolExecutor(max_workers=min(len(self.params),
+                                                                os.cpu_count() or 1))
+        return self._executor
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown()
+            self._executor = None
 
 
 def _noise(log: ExperimentLog, signals, given: Mapping[str, float] | None) -> dict:
@@ -365,7 +384,7 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
         with False the result carries them in ``problems``.
     """
     from scipy.optimize import least_squares
-    from scipy.stats import t as student_t
+    from scipy.special import stdtrit  # Student's t quantile (scipy.stats imports in ~1 s)
 
     from ..io.scenario import apply_overrides
     from ..jobs import scenario_of
@@ -390,100 +409,103 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
     ps = _parameters(s.plant, params)
     sigma = _noise(log, chosen, noise)
     model = _Model(s, log, ps, chosen, sigma, weights)
-    z0 = np.ones(len(ps))
-    lo = np.array([p.low for p in ps]) / model.start
-    hi = np.array([p.high for p in ps]) / model.start
+    try:
+        z0 = np.ones(len(ps))
+        lo = np.array([p.low for p in ps]) / model.start
+        hi = np.array([p.high for p in ps]) / model.start
 
-    r0 = model.residuals(z0)
-    if not np.all(np.isfinite(r0)):
-        raise ParameterError(f"{log.source}: the scenario's model does not simulate the log "
-                             f"({model.failures[0] if model.failures else 'non-finite'})")
+        r0 = model.residuals(z0)
+        if not np.all(np.isfinite(r0)):
+            raise ParameterError(f"{log.source}: the scenario's model does not simulate the log "
+                                 f"({model.failures[0] if model.failures else 'non-finite'})")
 
-    cache: dict = {}
+        cache: dict = {}
 
-    def fun(z):
+        def fun(z):
+            r = model.residuals(z)
+            cache["z"], cache["r"] = np.array(z), r
+            return r
+
+        def jac(z):
+            r = cache["r"] if "z" in cache and np.array_equal(cache["z"], z) else None
+            return model.jacobian(z, r)
+
+        budget = max_evaluations
+        opts = {"method": "trf", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12, "x_scale": "jac"}
+        res = least_squares(fun, z0, jac=jac, bounds=(lo, hi),
+                            max_nfev=max(1, budget // (len(ps) + 1)), **opts)
+        if noise is None or len(noise) < len(chosen):  # reweight by the fit's own residuals
+            sim = model.simulate(res.x)
+            for name in chosen:
+                if noise and name in noise:
+                    continue
+                rms = float(np.sqrt(np.mean((sim[name] - log.signals[name]) ** 2)))
+                sigma[name] = max(rms, 1e-9 * max(float(np.ptp(log.signals[name])), 1e-12))
+            model.scale = np.array([weights.get(n, 1.0) / sigma[n] for n in chosen])
+            cache.clear()
+            left = budget - model.n_simulations
+            if left > len(ps) + 1:
+                res = least_squares(fun, res.x, jac=jac, bounds=(lo, hi),
+                                    max_nfev=max(1, left // (len(ps) + 1)), **opts)
+        z = res.x
         r = model.residuals(z)
-        cache["z"], cache["r"] = np.array(z), r
-        return r
-
-    def jac(z):
-        r = cache["r"] if "z" in cache and np.array_equal(cache["z"], z) else None
-        return model.jacobian(z, r)
-
-    budget = max_evaluations
-    opts = {"method": "trf", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12, "x_scale": "jac"}
-    res = least_squares(fun, z0, jac=jac, bounds=(lo, hi),
-                        max_nfev=max(1, budget // (len(ps) + 1)), **opts)
-    if noise is None or len(noise) < len(chosen):  # reweight by the fit's own residuals
-        sim = model.simulate(res.x)
-        for name in chosen:
-            if noise and name in noise:
-                continue
-            rms = float(np.sqrt(np.mean((sim[name] - log.signals[name]) ** 2)))
-            sigma[name] = max(rms, 1e-9 * max(float(np.ptp(log.signals[name])), 1e-12))
-        model.scale = np.array([weights.get(n, 1.0) / sigma[n] for n in chosen])
-        cache.clear()
-        left = budget - model.n_simulations
-        if left > len(ps) + 1:
-            res = least_squares(fun, res.x, jac=jac, bounds=(lo, hi),
-                                max_nfev=max(1, left // (len(ps) + 1)), **opts)
-    z = res.x
-    r = model.residuals(z)
-    J = model.jacobian(z, r)
-    N, p = r.size, len(ps)
-    keys = tuple(p_.key for p_ in ps)
-    # at the estimate: a parameter the signals do not depend on is not in the log
-    norms = np.linalg.norm(J, axis=0)
-    keep = norms > MIN_SENSITIVITY * max(norms.max(), 1e-300)
-    problems = [f"{k}: the log does not determine it (the signals {', '.join(chosen)} do not "
-                f"change with it: Jacobian column {n / max(norms.max(), 1e-300):.1e} of the "
-                "largest; e.g. the surface from a log without contact)"
-                for k, n, ok in zip(keys, norms, keep, strict=True) if not ok]
-    dof = max(N - p, 1)
-    s2 = float(r @ r) / dof
-    inv = np.full((p, p), np.nan)  # (JᵀJ)⁻¹: its shape is the correlation, s² its size
-    cond = float("inf")
-    if keep.any():  # the others' uncertainty, the undetermined ones left out
-        U, S, Vt = np.linalg.svd(J[:, keep], full_matrices=False)
-        cond = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            inv[np.ix_(keep, keep)] = (Vt.T / S**2) @ Vt
-    cov_z = inv * s2
-    theta = z * model.start
-    se = np.sqrt(np.clip(np.diag(cov_z), 0.0, None)) * model.start
-    with np.errstate(divide="ignore", invalid="ignore"):
-        corr = inv / np.sqrt(np.outer(np.diag(inv), np.diag(inv)))
-    q = float(student_t.ppf(0.975, dof))
-    for i in range(p):
-        for j in range(i + 1, p):
-            if abs(corr[i, j]) > MAX_CORRELATION:
-                problems.append(f"{keys[i]} and {keys[j]}: correlation {corr[i, j]:+.4f} (the "
-                                "log determines a combination of them, not each; fix one)")
-    if not cond < MAX_CONDITION:
-        problems.append(f"the scaled Jacobian's condition number is {cond:.3g} (> "
-                        f"{MAX_CONDITION:.0e}): the estimates are not determined by this log")
-    at_bound = [k for k, v, a, b in zip(keys, z, lo, hi, strict=True)
-                if math.isclose(v, a, rel_tol=1e-9) or math.isclose(v, b, rel_tol=1e-9)]
-    sim = model.simulate(z)
-    ident = Identification(
-        keys=keys,
-        estimates=dict(zip(keys, map(float, theta), strict=True)),
-        stderr=dict(zip(keys, map(float, se), strict=True)),
-        ci95={k: (float(v - q * e), float(v + q * e)) for k, v, e in zip(keys, theta, se,
-                                                                         strict=True)},
-        correlation=corr, fit_percent={n: fit_percent(log.signals[n], sim[n]) for n in chosen},
-        noise=dict(sigma), cost=float(0.5 * r @ r), n_evaluations=model.n_simulations,
-        converged=bool(res.success) and not at_bound,
-        message=(res.message if not at_bound else
-                 f"stopped at a bound of {', '.join(at_bound)} (widen it)"),
-        condition_number=cond, problems=tuple(problems),
-        scenario=apply_overrides(s, [f"{k}={float(v)!r}" for k, v in zip(keys, theta,
-                                                                           strict=True)]),
-        log=log, simulated=sim, starts={p_.key: p_.start for p_ in ps},
-        elapsed_s=time.perf_counter() - t0)
-    if problems and check:
-        raise IdentifiabilityError(problems, ident)
-    return ident
+        J = model.jacobian(z, r)
+        N, p = r.size, len(ps)
+        keys = tuple(p_.key for p_ in ps)
+        # at the estimate: a parameter the signals do not depend on is not in the log
+        norms = np.linalg.norm(J, axis=0)
+        keep = norms > MIN_SENSITIVITY * max(norms.max(), 1e-300)
+        problems = [f"{k}: the log does not determine it (the signals {', '.join(chosen)} do not "
+                    f"change with it: Jacobian column {n / max(norms.max(), 1e-300):.1e} of the "
+                    "largest; e.g. the surface from a log without contact)"
+                    for k, n, ok in zip(keys, norms, keep, strict=True) if not ok]
+        dof = max(N - p, 1)
+        s2 = float(r @ r) / dof
+        inv = np.full((p, p), np.nan)  # (JᵀJ)⁻¹: its shape is the correlation, s² its size
+        cond = float("inf")
+        if keep.any():  # the others' uncertainty, the undetermined ones left out
+            U, S, Vt = np.linalg.svd(J[:, keep], full_matrices=False)
+            cond = float(S[0] / S[-1]) if S[-1] > 0 else float("inf")
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                inv[np.ix_(keep, keep)] = (Vt.T / S**2) @ Vt
+        cov_z = inv * s2
+        theta = z * model.start
+        se = np.sqrt(np.clip(np.diag(cov_z), 0.0, None)) * model.start
+        with np.errstate(divide="ignore", invalid="ignore"):
+            corr = inv / np.sqrt(np.outer(np.diag(inv), np.diag(inv)))
+        q = float(stdtrit(dof, 0.975))
+        for i in range(p):
+            for j in range(i + 1, p):
+                if abs(corr[i, j]) > MAX_CORRELATION:
+                    problems.append(f"{keys[i]} and {keys[j]}: correlation {corr[i, j]:+.4f} (the "
+                                    "log determines a combination of them, not each; fix one)")
+        if not cond < MAX_CONDITION:
+            problems.append(f"the scaled Jacobian's condition number is {cond:.3g} (> "
+                            f"{MAX_CONDITION:.0e}): the estimates are not determined by this log")
+        at_bound = [k for k, v, a, b in zip(keys, z, lo, hi, strict=True)
+                    if math.isclose(v, a, rel_tol=1e-9) or math.isclose(v, b, rel_tol=1e-9)]
+        sim = model.simulate(z)
+        ident = Identification(
+            keys=keys,
+            estimates=dict(zip(keys, map(float, theta), strict=True)),
+            stderr=dict(zip(keys, map(float, se), strict=True)),
+            ci95={k: (float(v - q * e), float(v + q * e)) for k, v, e in zip(keys, theta, se,
+                                                                             strict=True)},
+            correlation=corr, fit_percent={n: fit_percent(log.signals[n], sim[n]) for n in chosen},
+            noise=dict(sigma), cost=float(0.5 * r @ r), n_evaluations=model.n_simulations,
+            converged=bool(res.success) and not at_bound,
+            message=(res.message if not at_bound else
+                     f"stopped at a bound of {', '.join(at_bound)} (widen it)"),
+            condition_number=cond, problems=tuple(problems),
+            scenario=apply_overrides(s, [f"{k}={float(v)!r}" for k, v in zip(keys, theta,
+                                                                               strict=True)]),
+            log=log, simulated=sim, starts={p_.key: p_.start for p_ in ps},
+            elapsed_s=time.perf_counter() - t0)
+        if problems and check:
+            raise IdentifiabilityError(problems, ident)
+        return ident
+    finally:
+        model.close()
 
 
 def write_identification(ident: Identification, directory) -> list[Path]:

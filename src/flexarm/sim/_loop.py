@@ -41,7 +41,7 @@ from ..control.basic import hold_step as controller_step
 model = plant.model
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # runs alongside other threads (an identification's Jacobian)
 def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise, mc, ma, sig,
                 internals, ev_t, ev_code, ev_x, keep_events, info, x_end, log_every):
     """Run the controller against the plant for n_ticks samples.
