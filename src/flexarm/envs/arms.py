@@ -1,0 +1,171 @@
+"""N arms of one scenario as flat arrays: built from the scenario and the task, reset (all
+or some, each drawn from the randomisation ranges) and stepped in one compiled call.
+
+What both environments share; :mod:`flexarm.envs.arm` adds the Gymnasium interface.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..plant.layout import NY
+from ..plant.model import initial_state, plant_vector
+from ..sim import _advance as adv
+from ..sim._online_metrics import A_TCONTACT, NMA, metrics_from_accumulator, metrics_reset
+from ..sim.engine import choose_substeps, metric_config
+from . import _step
+from .randomization import check_ranges, draw_plant, reference_vector
+from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, Task, observation_bounds
+
+
+def resolve(scenario, overrides=None):
+    """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario (with
+    ``overrides`` as ``--set``), checked for what an environment can run."""
+    from ..jobs import scenario_of
+
+    s = scenario_of(scenario, overrides)
+    if s.plant.link_model != "lumped":
+        raise ParameterError(f"scenario {s.name!r}: plant.link_model = "
+                             f"{s.plant.link_model!r}: the environments step the lumped "
+                             "model only (valid: 'lumped')")
+    if not s.sensors.ideal:
+        raise ParameterError(f"scenario {s.name!r}: sensors = {s.sensors!r}: the "
+                             "environments observe the true signals (valid: ideal sensors, "
+                             "the default)")
+    f_d = float(getattr(s.controller, "desired_force", 0.0) or 0.0)
+    if not f_d > 0.0:
+        raise ParameterError(f"scenario {s.name!r}: controller.desired_force = {f_d!r}: the "
+                             "reward measures the force in units of F_d (valid range F_d > 0)")
+    return s
+
+
+class Arms:
+    """``n`` arms of scenario ``s`` under ``task``, randomised by ``ranges``."""
+
+    def __init__(self, n: int, s, task: Task, ranges):
+        self.n = n
+        self.scenario = s
+        self.task = task
+        T = s.sim.sample_time if task.control_period is None else task.control_period
+        t_f = s.sim.duration if task.episode_length is None else task.episode_length
+        try:
+            self.settings = s.sim.replace(sample_time=T, duration=t_f)
+        except ParameterError as exc:
+            raise ParameterError(f"control_period = {T!r}, episode_length = {t_f!r}: {exc}"
+                                 ) from None
+        self.ranges = check_ranges(ranges, s, t_f, "randomize")
+        self.F_d = float(s.controller.desired_force)
+        self.traj = reference_vector(s)
+        self.u_sat = float(s.plant.motor.saturation_voltage)
+        lo_lam = self.ranges.get("contact_ratio", (s.plant.environment.contact_ratio,))[0]
+        rel_v = self.ranges.get("viscous_friction_rel", (0.0,))[0]
+        self.obs_low, self.obs_high = observation_bounds(
+            s.plant, lo_lam, s.plant.motor.viscous_friction * (1.0 + rel_v), t_f)
+        cfg = np.zeros(_step.NCFG)
+        cfg[_step.C_T] = T
+        cfg[_step.C_NTICKS] = self.settings.n_ticks
+        normalized = task.action == "normalized"
+        cfg[_step.C_ACTION_BOUND] = 1.0 if normalized else self.u_sat
+        cfg[_step.C_ACTION_SCALE] = self.u_sat if normalized else 1.0
+        cfg[_step.C_ACTION_TOL] = ACTION_TOLERANCE
+        cfg[_step.C_W_TRACK] = task.tracking_weight
+        cfg[_step.C_W_FORCE] = task.force_weight
+        cfg[_step.C_TERM_COST] = task.termination_rate
+        ws = task.workspace_deg
+        cfg[_step.C_WS_LO] = -math.inf if ws is None else math.radians(ws[0])
+        cfg[_step.C_WS_HI] = math.inf if ws is None else math.radians(ws[1])
+        cfg[_step.C_MAX_LOSS] = math.inf if task.max_contact_loss is None \
+            else task.max_contact_loss
+        cfg[_step.C_DIVERGENCE] = 1.0 if task.terminate_on_divergence else 0.0
+        self.cfg = cfg
+        self.max_ev = int(self.settings.max_events_per_tick)
+        # the arms' state (rows filled by reset)
+        self.plants = [s.plant] * n
+        self.P = np.zeros((n, plant_vector(s.plant).shape[0]))
+        self.X = np.zeros((n, 6))
+        self.MODE = np.zeros((n, 2), dtype=np.int64)
+        self.Y = np.zeros((n, NY))
+        self.K = np.zeros(n, dtype=np.int64)
+        self.LASTC = np.full(n, np.nan)
+        self.NSUB = np.ones(n, dtype=np.int64)
+        self.MA = np.zeros((n, NMA))
+        self.MC = np.zeros((n, metric_config(s.plant, self.P[0], s.controller, (),
+                                             self.settings, (3.0, 4.5)).shape[0]))
+        self.OBS = np.zeros((n, NOBS), dtype=np.float32)
+        self.REWARD = np.zeros(n)
+        self.FLAGS = np.zeros(n, dtype=np.int64)
+        self.ALL = np.ones(n, dtype=np.bool_)
+
+    @property
+    def action_bound(self) -> float:
+        """The action space's bound: 1 (normalized) or u_sat (voltage)."""
+        return float(self.cfg[_step.C_ACTION_BOUND])
+
+    @property
+    def action_scale(self) -> float:
+        """Volts per unit of action: u_sat (normalized) or 1 (voltage)."""
+        return float(self.cfg[_step.C_ACTION_SCALE])
+
+    def reset(self, rng: np.random.Generator, rows, options=None) -> None:
+        """Draw and reset the arms at indices ``rows`` (in order); ``options`` overrides
+        the ranges of this episode, key by key."""
+        s = self.scenario
+        ranges = self.ranges
+        if options:
+            ranges = {**ranges, **check_ranges(dict(options), s, self.settings.duration,
+                                               "reset option")}
+        windows = (s.metrics.t_c, s.metrics.t_p)
+        y = np.zeros(NY)
+        for i in rows:
+            plant = draw_plant(s.plant, ranges, rng)
+            p = plant_vector(plant)
+            self.plants[i] = plant
+            self.P[i] = p
+            self.X[i] = initial_state(p, s.initial)
+            adv.initial_mode(self.X[i], p, self.MODE[i])
+            self.NSUB[i] = choose_substeps(p, self.settings)
+            self.MC[i] = metric_config(plant, p, s.controller, (), self.settings, windows)
+            metrics_reset(self.MA[i])
+            adv.outputs(self.X[i], self.MODE[i], p, y)
+            self.Y[i] = y
+            self.K[i] = 0
+            self.LASTC[i] = np.nan
+            self.FLAGS[i] = 0
+            self.OBS[i, :NY] = np.clip(y, self.obs_low[:NY], self.obs_high[:NY])
+            self.OBS[i, NY] = 0.0
+            self.OBS[i, OBS_THETA_D] = _theta_d(self.traj, 0.0)
+
+    def step(self, action, active) -> None:
+        """One control period of the ``active`` arms with ``action`` (float64, shape (n,));
+        a ParameterError names an action outside the action space."""
+        bad = _step.step_arms(self.P, self.X, self.MODE, self.Y, self.K, self.LASTC, self.NSUB,
+                              self.MA, self.MC, active, action, self.cfg, self.obs_low,
+                              self.obs_high, self.OBS, self.REWARD, self.FLAGS, self.max_ev)
+        if bad >= 0:
+            scale = self.action_bound
+            unit = "" if self.task.action == "normalized" else " V"
+            raise ParameterError(
+                f"action[{bad}] = {float(action[bad])!r}: must be a finite number within "
+                f"[{-scale:g}, {scale:g}]{unit} (action = {self.task.action!r}; values within "
+                f"{ACTION_TOLERANCE:g} of the bounds, relative, are clipped to them)")
+
+    def contact_time(self, i: int) -> float:
+        """The first contact of arm i [s], NaN before it."""
+        return float(self.MA[i, A_TCONTACT])
+
+    def episode_info(self, i: int) -> dict:
+        """What an episode's end reports: why it ended and the paper's metrics (eq. 54–55,
+        the keys of ``flexarm run --json``) of the samples so far."""
+        flags = int(self.FLAGS[i])
+        return {"termination": tuple(name for bit, name in _step.END_NAMES if flags & bit),
+                "episode_metrics": metrics_from_accumulator(self.MA[i], self.MC[i],
+                                                            self.settings.sample_time)}
+
+
+def _theta_d(traj, t):
+    from ..control.trajectory import trajectory
+
+    return trajectory(traj, t)[0]
