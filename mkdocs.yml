@@ -17,6 +17,7 @@ nav:
       - Monte Carlo and sweeps: tutorials/monte-carlo.md
       - Tuning the gains: tutorials/tuning.md
       - The stability check: tutorials/stability.md
+      - Reinforcement learning: tutorials/reinforcement-learning.md
   - The model: model.md
   - Conventions: conventions.md
   - Guides:
