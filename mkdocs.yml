@@ -18,6 +18,7 @@ nav:
       - Tuning the gains: tutorials/tuning.md
       - Identifying your arm: tutorials/identify.md
       - The stability check: tutorials/stability.md
+      - Reinforcement learning: tutorials/reinforcement-learning.md
   - The model: model.md
   - Conventions: conventions.md
   - Guides:
