@@ -16,7 +16,7 @@ import numpy as np
 
 from .._jit import njit
 from ..control.trajectory import trajectory
-from ..plant.layout import NY, Y_CONTACT, Y_FE, Y_THT
+from ..plant.layout import NY, P_USAT, Y_CONTACT, Y_FE, Y_THT
 from ..sim import _advance as adv
 from ..sim._online_metrics import (
     A_TCONTACT,
@@ -77,7 +77,7 @@ def step_arms(P, X, MODE, Y, K, LASTC, NSUB, MA, MC, ACTIVE, U, cfg, LOW, HIGH, 
         k = K[i]
         t0 = k * T
         u = min(max(U[i], -bound), bound) * cfg[C_ACTION_SCALE]
-        usat = p[5]  # P_USAT: the kernel's saturation (tick_saturate)
+        usat = p[P_USAT]  # the kernel's saturation (tick_saturate)
         ua = min(max(u, -usat), usat)
         for j in range(NY):
             y[j] = Y[i, j]
