@@ -117,9 +117,21 @@ def test_an_empty_output_path_is_refused(tmp_path):
     ("plant.link.stiffness", "1e6", ("nominal.link.stiffness = 1000000.0", "stiffness ≲")),
     ("plant.environment.stiffness", "1e8", ("nominal.environment.stiffness", "stiffness ≲")),
 ])
-def test_a_model_too_stiff_for_the_fictitious_arm_is_refused(tmp_path, key, value, names):
-    out = _flexarm("run", "paper-08", "--set", f"{key}={value}", "-q", "-o", "o", cwd=tmp_path)
-    _one_line_error(out, "Block III's fictitious arm", "too stiff", *names)
+def test_a_model_too_stiff_for_the_fictitious_arm_is_refused(key, value, names):
+    from flexarm.errors import ParameterError
+    from flexarm.io.scenario import apply_overrides, load_scenario, run_scenario
+
+    s = apply_overrides(load_scenario("paper-08"), [f"{key}={value}"])
+    with pytest.raises(ParameterError) as info:
+        run_scenario(s)
+    for needle in ("Block III's fictitious arm", "too stiff", *names):
+        assert needle in str(info.value), (needle, str(info.value))
+
+
+def test_the_refusal_is_one_line_and_leaves_no_directory(tmp_path):
+    out = _flexarm("run", "paper-08", "--set", "plant.link.tip_mass=1e-9", "-q", "-o", "o",
+                   cwd=tmp_path)  # refused after -o was made: the directory goes again
+    _one_line_error(out, "Block III's fictitious arm", "tip_mass ≳")
     assert not (tmp_path / "o").exists()
 
 
@@ -137,20 +149,18 @@ def test_a_controller_that_turns_nan_is_named_not_the_plant():
     assert "t = 0.005 s" in res.message
 
 
-def test_switching_the_controller_keeps_the_task_and_takes_its_defaults(tmp_path):
-    import json
+def test_switching_the_controller_keeps_the_task_and_takes_its_defaults():
+    from flexarm.io.scenario import apply_overrides, load_scenario, run_scenario
 
-    out = _flexarm("run", "paper-08", "--set", "controller.kind=pd", "--set",
-                   "sim.duration=5.0", "--json", cwd=tmp_path)
-    assert out.returncode == 0, out.stderr  # was: controller.kp: required key is missing
-    rec = json.loads(out.stdout)
-    assert rec["desired_force_N"] == 20.0 and rec["status"] == "completed"
-    assert rec["t_contact_s"] is not None  # the PD follows eq. (56) into the surface
-    out = _flexarm("run", "paper-08", "--set", "controller.desired_force=25", "--set",
-                   "controller.kind=explicit-force", "--set", "sim.duration=5.0", "--json",
-                   cwd=tmp_path)
-    assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["desired_force_N"] == 25.0  # was: the default 20 N
+    base = load_scenario("paper-08")
+    pd = apply_overrides(base, ["controller.kind=pd", "sim.duration=5.0"])
+    # was: controller.kp: required key is missing
+    assert (pd.controller.kp, pd.controller.kd, pd.controller.desired_force) == (200.0, 20.0,
+                                                                                  20.0)
+    res = run_scenario(pd)
+    assert res.status == "completed" and res.contact_time is not None  # eq. (56) into it
+    ef = apply_overrides(base, ["controller.desired_force=25", "controller.kind=explicit-force"])
+    assert ef.controller.desired_force == 25.0  # was: the default 20 N
 
 
 def test_a_beam_touching_at_its_tip_runs_with_the_lumped_model():

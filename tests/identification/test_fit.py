@@ -78,7 +78,9 @@ def test_the_intervals_cover_the_truth_with_contact():
     covered = dict.fromkeys(TRUTH, 0)
     n = 40
     for seed in range(n):
-        e = excite(truth, "prbs", amplitude=3.0, offset=1.0, period=0.2, seed=seed)
+        # +1.5 V: every one of these PRBS touches the surface (at +1 V two of 40 do not)
+        e = excite(truth, "prbs", amplitude=3.0, offset=1.5, period=0.2, seed=seed)
+        assert e.result.signals["contact"].mean() > 0.02
         sensors = SensorParams(encoder_resolution=3.8e-4, torque_noise_std=0.05, seed=seed)
         ident = identify(_log(e, ("motor_angle", "coupling_torque"), sensors), BASE,
                          list(TRUTH), check=False)

@@ -65,7 +65,7 @@ def identify_(
     weights: list[str] | None = typer.Option(None, "--weights", metavar="NAME=W",
                                              help="An extra weight on a signal's residuals "
                                                   "(default 1). Repeatable."),
-    max_evaluations: int = typer.Option(400, "--max-evaluations", min=10, max=100_000,
+    max_evaluations: int = typer.Option(600, "--max-evaluations", min=10, max=100_000,
                                         help="Most simulations the fit may take."),
     output: Path | None = typer.Option(None, "--output", "-o", metavar="DIR",
                                        help="Write identified.toml, identify.json, fit.csv "

@@ -10,7 +10,12 @@ over the chosen signals s, each scaled by its noise level σ_s (given, or estima
 the log's second differences for the first fit, then from the fit's own residuals for a
 second, reweighted fit from the first's optimum). The parameters are searched as θ/θ₀
 (θ₀ the scenario's value), so every column of the Jacobian is the signals' sensitivity to
-a relative change; the columns are forward differences, one simulation each.
+a relative change; the columns are forward differences, one simulation each, run together
+on the cores. The fit is continued over the horizon (:data:`HORIZONS`): first the log's
+first eighth, then a third, then the whole, each stage from the last one's optimum — a
+lightly damped link's oscillation fitted over a whole log has a local minimum for every
+cycle its frequency is off, over a few cycles it has one (without this, 3 of 40 seeded
+logs ended in one).
 
 At the optimum θ̂, with J the Jacobian of the scaled residuals and s² = Σr²/(N − p):
 
@@ -56,7 +61,11 @@ DEFAULT_RANGE = 10.0
 #: relative forward-difference step of the Jacobian columns (on θ/θ₀)
 FD_STEP = 1e-6
 #: the fewest simulations a fit may take (``max_evaluations``), and the default
-DEFAULT_MAX_EVALUATIONS = 400
+DEFAULT_MAX_EVALUATIONS = 600
+#: the continuation's horizons, as fractions of the log (the last is the whole log)
+HORIZONS = (0.125, 0.35, 1.0)
+#: a stage shorter than this many samples is skipped
+MIN_STAGE_SAMPLES = 200
 
 
 class IdentifiabilityError(ParameterError):
@@ -250,15 +259,14 @@ class _Model:
 
     def __init__(self, s, log: ExperimentLog, params, signals, sigma, weights):
         from ..control.replay import VoltageReplay
-        from ..params import InitialState, SimSettings
+        from ..params import InitialState
 
         self.s, self.log, self.params, self.signals = s, log, params, tuple(signals)
         self.start = np.array([p.start for p in params])
         self.scale = np.array([weights.get(n, 1.0) / sigma[n] for n in self.signals])
-        n = len(log)
-        self.settings = SimSettings.model_validate(
-            {**s.sim.model_dump(), "sample_time": log.sample_time,
-             "duration": (n - 1) * log.sample_time, "log_every": 1})
+        self._sim_settings = {**s.sim.model_dump(), "sample_time": log.sample_time,
+                              "log_every": 1}
+        self.set_horizon(len(log))
         init = s.initial.model_dump()  # at rest at the log's first angles
         if "motor_angle" in log.signals:
             init["motor_angle"] = float(log.signals["motor_angle"][0])
@@ -276,6 +284,14 @@ class _Model:
         self._executor = None
         self.failures: list[str] = []
 
+    def set_horizon(self, n: int) -> None:
+        """Fit the first ``n`` samples of the log (the continuation's stages)."""
+        from ..params import SimSettings
+
+        self.horizon = int(n)
+        self.settings = SimSettings.model_validate(
+            {**self._sim_settings, "duration": (self.horizon - 1) * self.log.sample_time})
+
     def simulate(self, z) -> dict[str, np.ndarray]:
         from ..sim.engine import simulate
 
@@ -283,7 +299,7 @@ class _Model:
         with self._count:
             self.n_simulations += 1
         res = simulate(plant, self.controller, self.settings, initial=self.initial)
-        n = len(self.log)
+        n = self.horizon
         out = {}
         for name in self.signals:
             y = np.asarray(res.signals[name], dtype=float)
@@ -301,7 +317,8 @@ class _Model:
 
     def residuals(self, z) -> np.ndarray:
         sim = self.simulate(z)
-        r = (np.stack([sim[n] for n in self.signals]) - self.measured) * self.scale[:, None]
+        r = ((np.stack([sim[n] for n in self.signals]) - self.measured[:, :self.horizon])
+             * self.scale[:, None])
         return r.ravel()
 
     def jacobian(self, z, r0=None) -> np.ndarray:
@@ -432,8 +449,24 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
 
         budget = max_evaluations
         opts = {"method": "trf", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12, "x_scale": "jac"}
-        res = least_squares(fun, z0, jac=jac, bounds=(lo, hi),
-                            max_nfev=max(1, budget // (len(ps) + 1)), **opts)
+        # continuation over the horizon: an oscillation's phase over a whole log has many
+        # local minima in its frequency; over the first eighth it has one, and each longer
+        # stage starts where the shorter one ended
+        n_log = len(log)
+        z_stage = z0
+        for frac in HORIZONS[:-1]:
+            n_stage = int(n_log * frac)
+            if n_stage < MIN_STAGE_SAMPLES:
+                continue
+            model.set_horizon(n_stage)
+            cache.clear()
+            z_stage = least_squares(fun, z_stage, jac=jac, bounds=(lo, hi),
+                                    max_nfev=max(1, budget // (4 * (len(ps) + 1))), **opts).x
+        model.set_horizon(n_log)
+        cache.clear()
+        left = budget - model.n_simulations
+        res = least_squares(fun, z_stage, jac=jac, bounds=(lo, hi),
+                            max_nfev=max(1, left // (2 * (len(ps) + 1))), **opts)
         if noise is None or len(noise) < len(chosen):  # reweight by the fit's own residuals
             sim = model.simulate(res.x)
             for name in chosen:
