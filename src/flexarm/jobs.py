@@ -196,8 +196,9 @@ def study(name: str, *, scenario=None, overrides=None, duration: float | None = 
 def compare(scenario, controllers: Sequence[str] | None = None, *, overrides=None,
             robustness: bool = False, mc: int = 0, seed: int = 0,
             params: Mapping[str, Mapping] | None = None, progress=None):
-    """Every controller of ``controllers`` (registered names, default the built-in
-    battery) on one scenario (``flexarm compare``); returns the
+    """Every controller of ``controllers`` (registered names or controller objects, e.g.
+    a trained policy as a Python controller; default the built-in battery) on one scenario
+    (``flexarm compare``); returns the
     :class:`~flexarm.evaluation.compare.Comparison` (``.table()``, per-controller runs)."""
     from .evaluation.compare import DEFAULT_CONTROLLERS
     from .evaluation.compare import compare as _compare

@@ -198,3 +198,43 @@ def test_a_run_that_did_not_complete_shows_its_status_not_numbers():
     assert bad[list(TABLE_COLUMNS[:6])].isna().all().all()
     assert df.loc[df["controller"] == "good", "e_f_N"].tolist() == [0.3, 0.3]
     assert "status" in df.to_csv(index=False).splitlines()[0]
+
+
+def test_a_python_controller_object_is_compared_beside_a_registered_one():
+    """A policy (any object with step(k, t, y) -> u, e.g. flexarm.envs.policy's) runs
+    through the same evaluation by the Python loop; its numbers are simulate's."""
+    import flexarm
+    from flexarm.control.pd import PDController
+    from flexarm.control.trajectory import PaperTrajectory
+    from flexarm.plant.layout import Y_DTHM, Y_THM
+    from flexarm.sim.engine import simulate
+
+    from flexarm.jobs import scenario_of
+
+    s = scenario_of("paper-08", {"sim.duration": 5.0})
+    compiled_pd = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory(),
+                               desired_force=20.0)
+
+    class PythonPD:  # the same law in Python: what a learned policy looks like to compare
+        label = "python-pd"
+        desired_force = 20.0
+        trajectory = PaperTrajectory()
+
+        def step(self, k, t, y):
+            from flexarm.control.trajectory import trajectory
+
+            thd, dthd, _ = trajectory(self.trajectory.vector(), t)
+            return 200.0 * (thd - y[Y_THM]) + 20.0 * (dthd - y[Y_DTHM])
+
+    out = flexarm.compare(s, ["apidsmc", PythonPD()], progress=False)
+    assert list(out.runs) == ["apidsmc", "python-pd"]
+    t = out.table()
+    row = t[(t.controller == "python-pd") & (t.run == "as given")].iloc[0]
+    ref = simulate(s.plant, compiled_pd, s.sim, initial=s.initial)
+    from flexarm.analysis.metrics import paper_metrics
+
+    m = paper_metrics(ref, t_c=s.metrics.t_c, t_p=s.metrics.t_p, t_f=s.sim.duration)
+    assert row["e_p_deg"] == pytest.approx(m.e_p_deg, rel=1e-9)
+    assert row["status"] == "completed"
+    with pytest.raises(ParameterError, match=r"python-pd.*Python controller"):
+        flexarm.compare(s, ["apidsmc", PythonPD()], mc=4, progress=False)

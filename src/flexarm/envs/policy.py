@@ -21,9 +21,10 @@ from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, OBS_TIME
 class PolicyController:
     """``policy`` (observation → action of ``env``'s action space) as a Python controller."""
 
-    def __init__(self, policy, env):
+    def __init__(self, policy, env, label: str = "policy"):
         arms = env.unwrapped.arms
         self.policy = policy
+        self.label = label  # its name in flexarm.compare
         self.traj = arms.traj
         self.low, self.high = arms.obs_low, arms.obs_high
         self.bound, self.scale = arms.action_bound, arms.action_scale

@@ -13,7 +13,13 @@ group ``flexarm.controllers``) through
   the battery's ranges, :data:`MC_RANGES`), one :func:`~flexarm.sim.batch.simulate_batch`
   per controller.
 
-Every controller is designed on the scenario's design plant by its ``for_plant`` with the
+A controller is named (registered) or given as an object — a compiled controller, or any
+Python controller with ``step(k, t, y) -> u`` (a trained policy,
+:class:`flexarm.envs.policy.PolicyController`), run by the Python loop; an object is used
+as given in every run (it is not redesigned per plant), is labelled by its ``label``
+attribute (else its class name) and cannot take part in the batched Monte Carlo.
+
+Every named controller is designed on the scenario's design plant by its ``for_plant`` with the
 scenario's **task** (:data:`TASK_FIELDS`: the force set-point F_d and the reference θd(t) of
 ``[controller]``); its other parameters are its own defaults, overridden by ``params``. A
 controller must have ``desired_force`` and ``trajectory`` attributes (the metrics read
@@ -84,11 +90,36 @@ def build_controller(name: str, scenario, **params):
     return c
 
 
+def _is_compiled(controller) -> bool:
+    return getattr(type(controller), "step_function", None) is not None
+
+
+def _label(entry) -> str:
+    """A compared controller's name: the registered name, or a controller object's
+    ``label`` (else its class name)."""
+    if isinstance(entry, str):
+        return entry
+    return str(getattr(entry, "label", None) or type(entry).__name__)
+
+
+def _method(controller) -> str:
+    return "compiled" if _is_compiled(controller) else "python"
+
+
 def _check_first_step(name: str, controller, scenario) -> None:
     """One step from Python at rest: a controller whose step returns NaN is refused here."""
     from ..plant.layout import NY
 
-    stepper = controller.stepper(scenario.plant, scenario.sim)
+    if _is_compiled(controller):
+        stepper = controller.stepper(scenario.plant, scenario.sim)
+    elif callable(getattr(controller, "step", None)):
+        stepper = controller
+        if callable(getattr(controller, "reset", None)):
+            controller.reset()
+    else:
+        raise ParameterError(f"controller {name!r}: {type(controller).__name__} is neither a "
+                             "registered name, a compiled controller nor an object with "
+                             "step(k, t, y) -> u")
     u = float(stepper.step(0, 0.0, np.zeros(NY)))
     if not math.isfinite(u):
         raise ParameterError(f"controller {name!r}: its step returned u = {u!r} at k = 0, "
@@ -224,7 +255,14 @@ def _deviation(a, b) -> float:
     return float(np.max(d)) * DEG_PER_RAD
 
 
-def _robustness(name, scenario, params) -> dict:
+def _design(entry, scenario, params):
+    """The controller of ``entry`` for ``scenario``: a registered name is designed on the
+    scenario's model (:func:`build_controller`); a controller object is used as given (a
+    fixed controller, e.g. a trained policy, is not redesigned per plant)."""
+    return build_controller(entry, scenario, **params) if isinstance(entry, str) else entry
+
+
+def _robustness(entry, scenario, params) -> dict:
     from ..sim.engine import simulate
 
     runs = []
@@ -232,8 +270,8 @@ def _robustness(name, scenario, params) -> dict:
     battery = _battery(scenario)
     for study, label, overrides, group, is_nominal in battery:
         s = _with(scenario, overrides)
-        c = build_controller(name, s, **params)
-        r = simulate(s.plant, c, s.sim, **run_options(s))
+        c = _design(entry, s, params)
+        r = simulate(s.plant, c, s.sim, method=_method(c), **run_options(s))
         m = _metrics(s, r)
         runs.append({"study": study, "label": label, "group": group, "result": r,
                      "perturbed": not is_nominal, **m})
@@ -307,7 +345,8 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     from ..scenarios import PAPER_RUNS
     from ..sim.engine import simulate
 
-    names = list(dict.fromkeys(names))
+    entries = {_label(e): e for e in names}  # a controller object by its label
+    names = list(entries)
     if not names:
         raise ParameterError("compare: no controller named (valid: any of "
                              "`flexarm.control.registry.available()`)")
@@ -320,9 +359,17 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     if unknown:
         raise ParameterError(f"compare: parameters given for {unknown}, not among the "
                              f"controllers compared {names}")
-    controllers = {n: build_controller(n, scenario, **params.get(n, {})) for n in names}
+    for n, e in entries.items():
+        if not isinstance(e, str) and params.get(n):
+            raise ParameterError(f"compare: parameters given for {n!r}, a controller object "
+                                 "(they go to a registered controller's design)")
+    controllers = {n: _design(e, scenario, params.get(n, {})) for n, e in entries.items()}
     for n, c in controllers.items():
         _check_first_step(n, c, scenario)
+        if mc and not _is_compiled(c):
+            raise ParameterError(f"compare: controller {n!r} is a Python controller; the "
+                                 "Monte Carlo (mc) runs compiled controllers in one batch: "
+                                 "leave mc = 0 for it")
     if on_ready is not None:
         on_ready()
     say = progress or (lambda line: None)
@@ -330,17 +377,18 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     out = Comparison(scenario=scenario)
     for n, c in controllers.items():
         say(f"{n}: the scenario as given")
-        result = simulate(scenario.plant, c, scenario.sim, **run_options(scenario))
+        result = simulate(scenario.plant, c, scenario.sim, method=_method(c),
+                          **run_options(scenario))
         cr = ControllerRuns(name=n, controller=c, summary=_summary(scenario, c, result),
                             result=result, nominal={})
         for lam in sorted(PAPER_RUNS, reverse=True):
             s = apply_overrides(scenario, [f"plant.environment.contact_ratio={lam!r}"])
-            r = simulate(s.plant, build_controller(n, s, **params.get(n, {})), s.sim,
-                         **run_options(s))
+            cl = _design(entries[n], s, params.get(n, {}))
+            r = simulate(s.plant, cl, s.sim, method=_method(cl), **run_options(s))
             cr.nominal[lam] = _metrics(s, r)
         if robustness:
             say(f"{n}: the §6.2–6.5 battery")
-            cr.robustness = _robustness(n, scenario, params.get(n, {}))
+            cr.robustness = _robustness(entries[n], scenario, params.get(n, {}))
         if plants is not None:
             say(f"{n}: Monte Carlo, {mc} plants")
             cr.mc = _monte_carlo(c, scenario, plants)
