@@ -54,7 +54,7 @@ def test_a_wrong_coefficient_is_noticed(noise_free):
 def test_the_intervals_cover_the_truth(noise_free):
     """40 logs, each its own PRBS and sensor noise (encoder quantum 3.8e-4 rad, Γ_l noise
     0.05 N m): every 95 % interval of the five free-motion parameters covers the truth in
-    at least 90 % of them (5-s logs without contact, to keep the suite quick; the six
+    at least 90 % of them (3-s logs without contact, to keep the suite quick; the six
     parameters with contact: tests marked slow)."""
     keys = [k for k in TRUTH if not k.startswith("plant.environment")]
     truth = truth_scenario()
@@ -62,7 +62,7 @@ def test_the_intervals_cover_the_truth(noise_free):
     n = 40
     for seed in range(n):
         e = excite(truth, "prbs", amplitude=3.0, offset=0.0, period=0.2, seed=seed,
-                   duration=5.0)
+                   duration=3.0)
         sensors = SensorParams(encoder_resolution=3.8e-4, torque_noise_std=0.05, seed=seed)
         ident = identify(_log(e, ("motor_angle", "coupling_torque"), sensors), BASE, keys,
                          check=False)
