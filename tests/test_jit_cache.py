@@ -121,3 +121,35 @@ def test_prune_removes_old_layouts_and_unused_keys(tmp_path, monkeypatch):
     assert sorted(removed) == sorted([old_layout, stale])
     assert not old_layout.exists() and not stale.exists() and fresh.is_dir()
     assert (cache_dir() / "locks").parent.is_dir()  # this layout's directory itself stays
+
+
+def test_import_names_are_parsed_once_per_text_and_follow_an_edit(tmp_path, monkeypatch):
+    """The closures' import names are kept beside the compiled code, keyed by each file's
+    text: a second process parses nothing; an edited file is parsed again."""
+    from flexarm import _jit
+
+    monkeypatch.setenv("FLEXARM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(_jit, "_IMPORT_NAMES", None)
+    monkeypatch.setattr(_jit, "_CLOSURES", {})
+    user = tmp_path / "user_model.py"
+    user.write_text("from flexarm.sim import _loop\n")
+    first = _jit.import_closure(user)
+    assert _jit.PACKAGE_ROOT / "sim" / "_loop.py" in first and len(first) > 5
+    assert _jit._import_names_file().is_file()
+
+    def no_parsing(*args):
+        raise AssertionError("parsed again")
+
+    # a new process: the names come from the file, the same closure
+    monkeypatch.setattr(_jit, "_IMPORT_NAMES", None)
+    monkeypatch.setattr(_jit, "_CLOSURES", {})
+    monkeypatch.setattr(_jit, "_parse_import_names", no_parsing)
+    assert _jit.import_closure(user) == first
+    # an edit: that file (only) is parsed again, and its closure follows it
+    user.write_text("import numpy\n")
+    monkeypatch.setattr(_jit, "_CLOSURES", {})
+    parsed = []
+    monkeypatch.setattr(_jit, "_parse_import_names",
+                        lambda data, pkg: parsed.append(data) or ["numpy"])
+    assert _jit.import_closure(user) == frozenset({user.resolve()})
+    assert parsed == [b"import numpy\n"]

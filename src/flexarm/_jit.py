@@ -116,16 +116,83 @@ def _package_of(path: Path) -> list[str]:
     return []
 
 
+#: the module names each file imports at module level, by (its text's hash, its package):
+#: parsed once, kept beside the compiled code (every process that compiles or loads a
+#: kernel needs the closures; parsing ~150 files cost ~0.3 s at each start)
+_IMPORT_NAMES: dict[str, list[str]] | None = None
+_IMPORT_NAMES_DIRTY = False
+
+
+def _import_names_file() -> Path:
+    return cache_dir() / "import-names.json"
+
+
+def _load_import_names() -> dict[str, list[str]]:
+    global _IMPORT_NAMES
+    if _IMPORT_NAMES is None:
+        import json
+
+        try:
+            data = json.loads(_import_names_file().read_text(encoding="utf-8"))
+            ok = isinstance(data, dict) and all(
+                isinstance(v, list) and all(isinstance(x, str) for x in v)
+                for v in data.values())
+            _IMPORT_NAMES = data if ok else {}
+        except (OSError, ValueError):
+            _IMPORT_NAMES = {}
+    return _IMPORT_NAMES
+
+
+def _save_import_names() -> None:
+    """Write the parsed import names whole (a temp file renamed), when any are new; a
+    cache that cannot be written only costs the parsing next time."""
+    global _IMPORT_NAMES_DIRTY
+    if not _IMPORT_NAMES_DIRTY or _IMPORT_NAMES is None:
+        return
+    import json
+    import tempfile
+
+    target = _import_names_file()
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".import-names-", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(_IMPORT_NAMES, fh)
+        os.chmod(tmp, 0o644)  # readable like the compiled files beside it (mkstemp: 0o600)
+        os.replace(tmp, target)
+        _IMPORT_NAMES_DIRTY = False
+    except OSError:
+        pass
+
+
 def _imports(path: Path) -> list[Path]:
     """The flexarm (and generated) files that ``path``'s module-level statements import.
 
     Only module-level imports count: a compiled function reads its module's globals, which
     only those bind (an import inside a Python function is that function's business). For
-    ``from M import name`` the module M counts, and M.name when it is a module."""
+    ``from M import name`` the module M counts, and M.name when it is a module. The names
+    are parsed once per text (:data:`_IMPORT_NAMES`), the files resolved every time."""
+    global _IMPORT_NAMES_DIRTY
+    data = path.read_bytes()
+    package = _package_of(path)
+    key = hashlib.sha256(data).hexdigest()[:32] + ":" + ".".join(package)
+    memo = _load_import_names()
+    names = memo.get(key)
+    if names is None:
+        names = memo[key] = _parse_import_names(data, package)
+        _IMPORT_NAMES_DIRTY = True
+    found = []
+    for name in names:
+        f = _module_file(name)
+        if f is not None and f != path:
+            found.append(f)
+    return found
+
+
+def _parse_import_names(data: bytes, package: list[str]) -> list[str]:
     import ast
 
-    tree = ast.parse(path.read_bytes())
-    package = _package_of(path)
+    tree = ast.parse(data)
     names: list[str] = []
 
     def visit(stmts):
@@ -148,12 +215,7 @@ def _imports(path: Path) -> list[Path]:
                 visit(getattr(node, "finalbody", []))
 
     visit(tree.body)
-    found = []
-    for name in names:
-        f = _module_file(name)
-        if f is not None and f != path:
-            found.append(f)
-    return found
+    return names
 
 
 _CLOSURES: dict[Path, frozenset[Path]] = {}
@@ -172,6 +234,7 @@ def import_closure(path: Path) -> frozenset[Path]:
             if f not in seen:
                 seen.add(f)
                 todo.append(f)
+    _save_import_names()
     _CLOSURES[path] = frozenset(seen)
     return _CLOSURES[path]
 
