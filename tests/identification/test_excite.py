@@ -50,3 +50,11 @@ def test_bad_excitation_settings_are_named(kwargs, needle):
     args = {"kind": "prbs", "duration": 1.0, "sample_time": 1e-3, "amplitude": 1.0, **kwargs}
     with pytest.raises(ParameterError, match=needle.replace("(", r"\(")):
         excitation(args.pop("kind"), **args)
+
+
+def test_a_duration_off_the_sample_grid_is_a_parameter_error():
+    from flexarm.identification import excite
+
+    # was: a raw pydantic ValidationError (exit 1 on the command line)
+    with pytest.raises(ParameterError, match="not a whole number of samples"):
+        excite("paper-08", duration=2.5555)

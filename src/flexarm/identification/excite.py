@@ -111,8 +111,7 @@ def excite(scenario, kind: str = "prbs", *, amplitude: float = 3.0, offset: floa
         raise ParameterError(f"--angle-range {angle_range_deg!r}: valid range LOW < HIGH [deg]")
     t, u = excitation(kind, duration=duration, sample_time=T, amplitude=amplitude,
                       offset=offset, period=period, band=band, seed=seed)
-    settings = SimSettings.model_validate({**s.sim.model_dump(), "duration": duration,
-                                           "log_every": 1})
+    settings = SimSettings(**{**s.sim.model_dump(), "duration": duration, "log_every": 1})
     res = simulate(s.plant, VoltageReplay(voltage=u), settings, initial=s.initial,
                    sensors=s.sensors)
     if res.status != "completed":

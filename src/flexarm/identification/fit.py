@@ -159,7 +159,7 @@ def _with_values(plant, params: Sequence[_Parameter], values) -> Any:
         for part in p.path[:-1]:
             node = node[part]
         node[p.path[-1]] = float(v)
-    return PlantParams.model_validate(table)
+    return PlantParams(**table)
 
 
 def noise_level(y: np.ndarray) -> float:
@@ -276,7 +276,7 @@ class _Model:
         for name in ("motor_rate", "tip_rate"):
             if name in log.signals:
                 init[name] = float(log.signals[name][0])
-        self.initial = InitialState.model_validate(init)
+        self.initial = InitialState(**init)
         self.controller = VoltageReplay(voltage=log.voltage)
         self.measured = np.stack([log.signals[n] for n in self.signals])
         self.n_simulations = 0
@@ -289,8 +289,8 @@ class _Model:
         from ..params import SimSettings
 
         self.horizon = int(n)
-        self.settings = SimSettings.model_validate(
-            {**self._sim_settings, "duration": (self.horizon - 1) * self.log.sample_time})
+        self.settings = SimSettings(
+            **{**self._sim_settings, "duration": (self.horizon - 1) * self.log.sample_time})
 
     def simulate(self, z) -> dict[str, np.ndarray]:
         from ..sim.engine import simulate
