@@ -150,16 +150,14 @@ def _save_import_names() -> None:
     if not _IMPORT_NAMES_DIRTY or _IMPORT_NAMES is None:
         return
     import json
-    import tempfile
+
+    from ._atomic import atomic_write
 
     target = _import_names_file()
+    text = json.dumps(_IMPORT_NAMES)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".import-names-", suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(_IMPORT_NAMES, fh)
-        os.chmod(tmp, 0o644)  # readable like the compiled files beside it (mkstemp: 0o600)
-        os.replace(tmp, target)
+        atomic_write(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
         _IMPORT_NAMES_DIRTY = False
     except OSError:
         pass

@@ -135,6 +135,8 @@ def measured_signals(result, sensors) -> dict[str, np.ndarray]:
     """The logged signals as a rig measures them under ``sensors`` (SensorParams): θm
     quantised by the encoder, θ̇m true or by backward difference, Γ_l with its offset and
     white noise (the engine's seeded sequence); θt and F_e as simulated."""
+    from ..sim.engine import sensor_vectors
+
     sig = result.signals
     T = result.settings.sample_time
     thm = np.asarray(sig["motor_angle"], dtype=float).copy()
@@ -146,10 +148,8 @@ def measured_signals(result, sensors) -> dict[str, np.ndarray]:
     else:
         dthm = np.asarray(sig["motor_rate"], dtype=float).copy()
     gl = np.asarray(sig["coupling_torque"], dtype=float) + sensors.torque_offset
-    if sensors.torque_noise_std > 0:
-        n_ticks = result.settings.n_ticks
-        noise = np.random.default_rng(np.random.SeedSequence(sensors.seed)).normal(
-            0.0, sensors.torque_noise_std, n_ticks + 1)
+    _, noise = sensor_vectors(sensors, result.settings.n_ticks)  # the engine's own sequence
+    if noise.size:
         gl = gl + noise[: gl.size]
     return {"motor_angle": thm, "motor_rate": dthm,
             "tip_angle": np.asarray(sig["tip_angle"], dtype=float).copy(),

@@ -316,7 +316,10 @@ class _Model:
         return [p.key for p in self.params]
 
     def residuals(self, z) -> np.ndarray:
-        sim = self.simulate(z)
+        return self.scaled(self.simulate(z))
+
+    def scaled(self, sim: dict[str, np.ndarray]) -> np.ndarray:
+        """The scaled residuals of simulated signals ``sim`` (over the horizon)."""
         r = ((np.stack([sim[n] for n in self.signals]) - self.measured[:, :self.horizon])
              * self.scale[:, None])
         return r.ravel()
@@ -368,9 +371,13 @@ def _noise(log: ExperimentLog, signals, given: Mapping[str, float] | None) -> di
             out[name] = float(given[name])
             continue
         y = log.signals[name]
-        floor = 1e-9 * max(float(np.ptp(y)), 1e-12)
-        out[name] = max(noise_level(y), floor)
+        out[name] = max(noise_level(y), _noise_floor(y))
     return out
+
+
+def _noise_floor(y: np.ndarray) -> float:
+    """The least σ a signal is scaled by (a noise-free log): 1e-9 of its range."""
+    return 1e-9 * max(float(np.ptp(y)), 1e-12)
 
 
 def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
@@ -473,7 +480,7 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
                 if noise and name in noise:
                     continue
                 rms = float(np.sqrt(np.mean((sim[name] - log.signals[name]) ** 2)))
-                sigma[name] = max(rms, 1e-9 * max(float(np.ptp(log.signals[name])), 1e-12))
+                sigma[name] = max(rms, _noise_floor(log.signals[name]))
             model.scale = np.array([weights.get(n, 1.0) / sigma[n] for n in chosen])
             cache.clear()
             left = budget - model.n_simulations
@@ -481,7 +488,8 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
                 res = least_squares(fun, res.x, jac=jac, bounds=(lo, hi),
                                     max_nfev=max(1, left // (len(ps) + 1)), **opts)
         z = res.x
-        r = model.residuals(z)
+        sim = model.simulate(z)  # the estimate's run: its residuals, fits and signals
+        r = model.scaled(sim)
         J = model.jacobian(z, r)
         N, p = r.size, len(ps)
         keys = tuple(p_.key for p_ in ps)
@@ -517,7 +525,6 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
                             f"{MAX_CONDITION:.0e}): the estimates are not determined by this log")
         at_bound = [k for k, v, a, b in zip(keys, z, lo, hi, strict=True)
                     if math.isclose(v, a, rel_tol=1e-9) or math.isclose(v, b, rel_tol=1e-9)]
-        sim = model.simulate(z)
         ident = Identification(
             keys=keys,
             estimates=dict(zip(keys, map(float, theta), strict=True)),
