@@ -38,15 +38,15 @@ def test_files_and_manifest(plan, tmp_path):
 def test_resume_keeps_finished_chunks_and_equals_a_full_run(plan, tmp_path, monkeypatch):
     full = run_plan(plan).table
     calls = []
-    real = runner.run_chunk
+    real = runner.run_kernels
 
-    def dying(base, variants, start, **kw):
+    def dying(work, **kw):
         if len(calls) == 2:
-            raise KeyboardInterrupt  # stands for a kill after two chunks
-        calls.append(start)
-        return real(base, variants, start, **kw)
+            raise KeyboardInterrupt  # stands for a kill in the third chunk's kernel
+        calls.append(work.start)
+        return real(work, **kw)
 
-    monkeypatch.setattr(runner, "run_chunk", dying)
+    monkeypatch.setattr(runner, "run_kernels", dying)
     with pytest.raises(KeyboardInterrupt):
         run_plan(plan, directory=tmp_path)
     parts = sorted((tmp_path / "parts").glob("*.parquet"))
@@ -55,7 +55,7 @@ def test_resume_keeps_finished_chunks_and_equals_a_full_run(plan, tmp_path, monk
     partial = read_table(tmp_path)
     assert len(partial) == 4
 
-    monkeypatch.setattr(runner, "run_chunk", real)
+    monkeypatch.setattr(runner, "run_kernels", real)
     resumed = run_plan(plan, directory=tmp_path)
     assert resumed.resumed_chunks == 2 and resumed.computed_chunks == 2
     for p in parts:

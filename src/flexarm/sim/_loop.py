@@ -131,7 +131,7 @@ def run_variant(i, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOIS
                 INFO[i], XEND[i], np.int64(1))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)  # a study prepares its next chunk meanwhile
 def closed_loop_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
                       n_int, MA, INFO, XEND):
     """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i].

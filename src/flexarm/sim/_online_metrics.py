@@ -159,29 +159,40 @@ METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated
                 "force_error_last_max_N")
 
 
-def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
-    """The :class:`flexarm.analysis.metrics.PaperMetrics` numbers from an accumulator
-    (eqs. 54–55: every sum normalised by t_f)."""
-    t_f = mc[M_TF]
-    e_p = math.sqrt(ma[A_POS] * T / t_f)
-    e_f = math.sqrt((ma[A_FORCE] + ma[A_FPEND]) * T / t_f)  # A_FPEND: see the docstring
-    f_d = mc[M_FD]
-    lam_final = ma[A_LAMFINAL]
-    settled = abs(lam_final - mc[M_LAM]) <= LAMBDA_SETTLE_TOL if math.isfinite(lam_final) \
-        else False
+def metrics_from_accumulators(MA: np.ndarray, MC: np.ndarray, T: float) -> dict[str, np.ndarray]:
+    """The :class:`flexarm.analysis.metrics.PaperMetrics` numbers of a batch's accumulators
+    (rows of ``MA`` with their configurations ``MC``; eqs. 54–55: every sum normalised by
+    t_f), one array per metric; a single run is :func:`metrics_from_accumulator`."""
+    MA = np.asarray(MA, dtype=float)
+    MC = np.asarray(MC, dtype=float)
+    t_f = MC[:, M_TF]
+    e_p = np.sqrt(MA[:, A_POS] * T / t_f)
+    e_f = np.sqrt((MA[:, A_FORCE] + MA[:, A_FPEND]) * T / t_f)  # A_FPEND: see the docstring
+    f_d = MC[:, M_FD]
+    lam_final = MA[:, A_LAMFINAL]
+    with np.errstate(invalid="ignore"):
+        settled = np.isfinite(lam_final) & (np.abs(lam_final - MC[:, M_LAM]) <= LAMBDA_SETTLE_TOL)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        force_error = np.where(f_d != 0, 100.0 * (MA[:, A_FFINAL] - f_d) / f_d, np.nan)
     return {
         "e_p_deg": e_p,
         "e_f_N": e_f,
         "rmse": e_p + e_f,
-        "rmsv_V": math.sqrt(ma[A_U] * T / t_f),
-        "u_max_V": ma[A_UMAX],
-        "time_saturated_s": ma[A_NSAT] * T,
-        "t_contact_s": ma[A_TCONTACT],
-        "n_separations": int(ma[A_NSEP]),
-        "force_final_N": ma[A_FFINAL],
-        "force_error_final_pct": 100.0 * (ma[A_FFINAL] - f_d) / f_d if f_d else float("nan"),
-        "lambda_hat_final": lam_final,
-        "lambda_settle_s": ma[A_SETTLE] if settled else float("nan"),
-        "free_tracking_error_max_deg": ma[A_FREEMAX] if ma[A_NFREE] > 0 else float("nan"),
-        "force_error_last_max_N": ma[A_FLAST],
+        "rmsv_V": np.sqrt(MA[:, A_U] * T / t_f),
+        "u_max_V": MA[:, A_UMAX].copy(),
+        "time_saturated_s": MA[:, A_NSAT] * T,
+        "t_contact_s": MA[:, A_TCONTACT].copy(),
+        "n_separations": MA[:, A_NSEP].astype(np.int64),
+        "force_final_N": MA[:, A_FFINAL].copy(),
+        "force_error_final_pct": force_error,
+        "lambda_hat_final": lam_final.copy(),
+        "lambda_settle_s": np.where(settled, MA[:, A_SETTLE], np.nan),
+        "free_tracking_error_max_deg": np.where(MA[:, A_NFREE] > 0, MA[:, A_FREEMAX], np.nan),
+        "force_error_last_max_N": MA[:, A_FLAST].copy(),
     }
+
+
+def metrics_from_accumulator(ma: np.ndarray, mc: np.ndarray, T: float) -> dict[str, float]:
+    """:func:`metrics_from_accumulators` of one run, as Python numbers."""
+    rows = metrics_from_accumulators(np.asarray(ma)[None, :], np.asarray(mc)[None, :], T)
+    return {k: v[0].item() for k, v in rows.items()}

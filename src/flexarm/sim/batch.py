@@ -22,7 +22,7 @@ from ..plant.model import initial_state, model_of, plant_vector
 from ._codegen import lockstep_module, loop_module, step_reference
 from .engine import metric_config, sensor_vectors, substep_counts
 from ._kernel import I_STATUS, I_TICK, NINFO
-from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulator
+from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulators  # noqa: F401
 from .status import LABELS
 
 @dataclass(frozen=True)
@@ -212,8 +212,7 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
             numba.set_parallel_chunksize(chunk_before)
         if parallel and threads is not None:
             numba.set_num_threads(before)
-    rows = [metrics_from_accumulator(MA[i], MC[i], T) for i in range(nvar)]
-    metrics = {k: np.array([r[k] for r in rows]) for k in METRIC_NAMES}
+    metrics = metrics_from_accumulators(MA, MC, T)
     status = np.array(LABELS)[INFO[:, I_STATUS]]
     failure = np.where(INFO[:, I_STATUS] != 0, INFO[:, I_TICK] * T, np.nan)
     return BatchResult(metrics=metrics, status=status, failure_time=failure, final_state=XEND)

@@ -82,7 +82,7 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
     work = prepare_chunk(base, variants, start)
     df = chunk_table(work, run_kernels(work, parallel=parallel, threads=threads,
                                        kernel=kernel))
-    tr = _chunk_traces(work.scenarios, start) if traces else None
+    tr = chunk_traces(work.scenarios, start) if traces else None
     return df, tr
 
 
@@ -213,7 +213,7 @@ def _verdict_columns(scenarios, metrics, status) -> dict:
     out["verdict_failures"] = failures
     return out
 
-def _chunk_traces(scenarios, start: int):
+def chunk_traces(scenarios, start: int):
     """Full traces of the valid runs of a chunk (single runs of the compiled kernel)."""
     import xarray as xr
 

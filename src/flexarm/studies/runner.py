@@ -45,7 +45,7 @@ import numpy as np
 from .._atomic import atomic_write
 from ..errors import ParameterError
 
-from .chunk import run_chunk
+from .chunk import chunk_table, chunk_traces, prepare_chunk, run_chunk, run_kernels
 from .plan import (  # noqa: F401
     MANIFEST,
     STATUSES,
@@ -472,14 +472,8 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
             for fut in as_completed(list(futures), loop=client.loop):
                 df, tr = fut.result()
                 finish(futures[fut], df, tr)
-        else:
-            # one stage after another: on a few cores the kernel has every core, and the
-            # Python of the next chunk beside it slowed it by more than it saved (measured)
-            for i in todo:
-                start, vs = plan.chunk(i)
-                df, tr = run_chunk(plan.base, vs, start, parallel=True, threads=workers,
-                                   traces=plan.traces, kernel=kernel)
-                finish(i, df, tr)
+        elif todo:
+            _pipeline(plan, todo, workers, kernel, finish)
     finally:
         bar.close()
 
@@ -501,6 +495,40 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
     if directory is not None:
         _write_json(directory / SUMMARY, result.summary())
     return result
+
+def _pipeline(plan: StudyPlan, todo: list[int], workers, kernel: str, finish) -> None:
+    """The chunks ``todo`` in process, the compiled batch of one beside the Python of its
+    neighbours: while chunk k runs (the batch kernels release the GIL), a helper thread
+    makes chunk k−1's rows and part file (``finish``) and prepares chunk k+1. Each stage is
+    :func:`~flexarm.studies.chunk.run_chunk`'s, so the rows are the same bit for bit; a
+    chunk is written as soon as its rows are made, and an interrupted study waits for the
+    part in hand before it stops (it loses at most the chunk in the kernel)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def prepare(i):
+        start, vs = plan.chunk(i)
+        return prepare_chunk(plan.base, vs, start)
+
+    def rows(i, work, results):
+        tr = chunk_traces(work.scenarios, work.start) if plan.traces else None
+        finish(i, chunk_table(work, results), tr)
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-chunk")
+    try:
+        ahead = pool.submit(prepare, todo[0])
+        written = None
+        for k, i in enumerate(todo):
+            work = ahead.result()
+            if k + 1 < len(todo):
+                ahead = pool.submit(prepare, todo[k + 1])
+            results = run_kernels(work, parallel=True, threads=workers, kernel=kernel)
+            if written is not None:
+                written.result()  # the previous part is on disk (or its error raised)
+            written = pool.submit(rows, i, work, results)
+        written.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
 
 def _read_netcdf(path: Path):
     import xarray as xr
