@@ -383,6 +383,13 @@ def prune_old_caches(now: float | None = None) -> list[Path]:
     return removed
 
 
+def compiled_or_cached(dispatcher) -> bool:
+    """True when calling ``dispatcher`` compiles nothing: it is compiled in this process
+    already, or numba's index file of its disk cache exists (the index is written beside
+    each cached function, under :func:`cache_dir`)."""
+    return bool(dispatcher.signatures) or os.path.exists(internals.index_path(dispatcher))
+
+
 def call_compiled(dispatcher, *args):
     """``dispatcher(*args)``, its first compilation in this process done under a lock file
     shared by every process that uses the same cache (:func:`cache_dir`).

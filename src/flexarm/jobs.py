@@ -29,52 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ParameterError
+from .io.scenario import override_items, override_literal, scenario_of
 
 __all__ = ["StabilityCheck", "Tuning", "compare", "monte_carlo", "run", "stability", "study",
            "sweep", "tune"]
-
-
-def _toml_literal(key: str, value) -> str:
-    """A Python value as the TOML literal ``--set`` takes (strings quoted)."""
-    from .studies.sweep import format_value
-
-    if isinstance(value, str):
-        import json
-
-        return json.dumps(value)  # a TOML basic string
-    if isinstance(value, (bool, int, float)) or (hasattr(value, "dtype")
-                                                 and getattr(value, "ndim", 1) == 0):
-        return format_value(value)
-    raise ParameterError(f"overrides[{key!r}] = {value!r}: give a number, a bool or a string "
-                         "(as flexarm run --set takes)")
-
-
-def _set_items(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
-    """``{key: value}`` (or ``["key=value", …]``, as the command line) → ``--set`` items."""
-    if overrides is None:
-        return []
-    if isinstance(overrides, Mapping):
-        return [f"{k}={_toml_literal(k, v)}" for k, v in overrides.items()]
-    if isinstance(overrides, str):
-        raise ParameterError(f"overrides = {overrides!r}: give a mapping {{key: value}} or a "
-                             "list of 'key=value' items")
-    return [str(o) for o in overrides]
-
-
-def scenario_of(scenario, overrides=None):
-    """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario, with the
-    overrides applied (as ``--set``)."""
-    from .io.scenario import Scenario, apply_overrides, load_scenario
-
-    if isinstance(scenario, Scenario):
-        s = scenario
-    elif isinstance(scenario, (str, Path)):
-        s = load_scenario(scenario)
-    else:
-        raise ParameterError(f"scenario = {scenario!r}: give a shipped name ('paper-08'), a "
-                             ".toml path or a flexarm Scenario")
-    sets = _set_items(overrides)
-    return apply_overrides(s, sets) if sets else s
 
 
 def _progress(progress) -> bool:
@@ -82,20 +40,6 @@ def _progress(progress) -> bool:
 
 
 # ------------------------------------------------------------------------------ one run
-def run_summary(s, result, metrics, verdict) -> dict:
-    """The record of one run: ``flexarm run --json``'s object (metrics, message, the
-    scenario's λ, observer and F_d, the verdict as a dict, the flexarm version)."""
-    from . import __version__
-
-    return {
-        "scenario": s.name, **metrics.to_dict(), "message": result.message,
-        "contact_ratio": s.plant.environment.contact_ratio,
-        "observer": getattr(s.controller, "observer", None),
-        "desired_force_N": s.controller.desired_force,
-        "verdict": verdict.to_dict(), "flexarm_version": __version__,
-    }
-
-
 def run(scenario, overrides=None, *, raise_on_failure: bool = False):
     """Simulate a scenario; returns its :class:`~flexarm.sim.result.SimulationResult` with
     ``.metrics`` (the keys of ``flexarm run --json``), ``.verdict``
@@ -105,7 +49,7 @@ def run(scenario, overrides=None, *, raise_on_failure: bool = False):
     so); ``raise_on_failure=True`` raises :class:`~flexarm.errors.SimulationError` instead.
     """
     from .analysis.verdict import run_verdict
-    from .io.scenario import run_scenario, scenario_metrics
+    from .io.scenario import run_scenario, run_summary, scenario_metrics
 
     s = scenario_of(scenario, overrides)
     result = run_scenario(s, raise_on_failure=raise_on_failure)
@@ -138,7 +82,7 @@ def sweep(scenario, grid: Mapping[str, Sequence] | Sequence[str], *, mode: str =
 
     base = scenario_of(scenario, overrides)
     if isinstance(grid, Mapping):
-        axes = [f"{k}={','.join(_toml_literal(k, v) for v in values)}"
+        axes = [f"{k}={','.join(override_literal(k, v) for v in values)}"
                 for k, values in grid.items()]
     else:
         axes = list(grid)
@@ -174,7 +118,7 @@ def study(name: str, *, scenario=None, overrides=None, duration: float | None = 
     from .io.scenario import Scenario, scenario_to_toml
     from .studies.paper import run_paper_study
 
-    sets = _set_items(overrides)
+    sets = override_items(overrides)
     path = None
     if isinstance(scenario, Scenario):  # the study reads a file: write this one down
         import tempfile
@@ -255,7 +199,7 @@ def _param_texts(params) -> list[str]:
         if isinstance(space, tuple) and len(space) in (2, 3):
             out.append(f"{key}=" + ":".join(str(x) for x in space))
         elif isinstance(space, (list, tuple)):
-            out.append(f"{key}=" + ",".join(_toml_literal(key, c) for c in space))
+            out.append(f"{key}=" + ",".join(override_literal(key, c) for c in space))
         else:
             raise ParameterError(f"tune: params[{key!r}] = {space!r}: expected (low, high), "
                                  "(low, high, 'log' | 'int') or a list of choices")

@@ -21,10 +21,11 @@ LINE = "compiling the simulation kernel (first run only)… "
 @pytest.fixture
 def cold(monkeypatch):
     """The kernel looks uncached; compiling it is recorded (the real run still runs)."""
-    from flexarm.sim import compile_cache
+    from flexarm.sim import batch, compile_cache
 
     calls = []
     monkeypatch.setattr(compile_cache, "kernel_cached", lambda *a, **k: False)
+    monkeypatch.setattr(batch, "compiled_or_cached", lambda entry: False)
     monkeypatch.setattr(compile_cache, "compile_kernel",
                         lambda plant, controller, settings, batch=False: calls.append(batch))
     return calls

@@ -209,7 +209,7 @@ def test_a_python_controller_object_is_compared_beside_a_registered_one():
     from flexarm.plant.layout import Y_DTHM, Y_THM
     from flexarm.sim.engine import simulate
 
-    from flexarm.jobs import scenario_of
+    from flexarm.io.scenario import scenario_of
 
     s = scenario_of("paper-08", {"sim.duration": 5.0})
     compiled_pd = PDController(kp=200.0, kd=20.0, trajectory=PaperTrajectory(),

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from flexarm.identification import excite
-from flexarm.jobs import scenario_of
+from flexarm.io.scenario import scenario_of
 
 #: the truth as factors on the paper's values
 TRUTH = {"plant.motor.inertia": 1.15, "plant.motor.viscous_friction": 0.9,

@@ -9,7 +9,8 @@ import tomllib
 import pytest
 
 from flexarm.errors import ParameterError
-from flexarm.io.design import nominal_differences, perturb
+from flexarm.io.design import nominal_differences
+from flexarm.io.perturber import perturb
 from flexarm.io.scenario import (
     apply_overrides,
     load_scenario,

@@ -1,4 +1,4 @@
-"""The studies' fast perturbation (flexarm.io.perturber) is flexarm.io.design.perturb, bit for
+"""The studies' fast perturbation (flexarm.io.perturber) is flexarm.io.perturber.perturb, bit for
 bit: same scenarios, same kernel vectors, same error for an invalid sample."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flexarm.errors import ParameterError
-from flexarm.io.design import perturb
+from flexarm.io.perturber import perturb
 from flexarm.io.perturber import Perturber, _float_literal
 from flexarm.io.resolve import _parse_literal
 from flexarm.io.scenario import load_scenario, scenario_from_dict
@@ -102,11 +102,12 @@ def test_plant_numbers_skip_the_generic_path(monkeypatch):
     """The point of it: after the base is rebuilt once, samples never revalidate it whole."""
     import flexarm.io.perturber as mod
 
+    base = load_scenario("paper-08")
+    plan = mc_plan(base, DISTS, samples=20, seed=1)  # (it checks its bases generically)
     calls = []
     monkeypatch.setattr(mod, "perturb", lambda s, ov: calls.append(list(ov)) or perturb(s, ov))
-    base = load_scenario("paper-08")
     perturber = Perturber(base)
-    for v in mc_plan(base, DISTS, samples=20, seed=1).variants:
+    for v in plan.variants:
         perturber(v.overrides)
     assert calls == [[]]
     with pytest.raises(ParameterError, match="tip_mass"):

@@ -86,7 +86,7 @@ def test_sweep_and_mc_over_sensors_and_initial_equal_single_runs(short_base):
     from flexarm.studies.runner import run_plan
     from flexarm.studies.sweep import sweep_plan
 
-    from flexarm.io.design import perturb
+    from flexarm.io.perturber import perturb
     from flexarm.io.scenario import scenario_metrics
 
     plan = sweep_plan(short_base, ["sensors.encoder_resolution_deg=0,0.2",

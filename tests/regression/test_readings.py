@@ -1,7 +1,7 @@
 """Each reading of the spec is one option away, and each behaves as the spec says (§2–§7).
 
 Every case is ``paper-08`` with one override of the true plant or the controller, applied
-as a study does (:func:`flexarm.io.design.perturb`: the controller keeps its model); the
+as a study does (:func:`flexarm.io.perturber.perturb`: the controller keeps its model); the
 assertions are the spec's qualitative statements turned into thresholds that the default
 reading passes and the other reading fails (measured values in comments).
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from flexarm.io.design import perturb
+from flexarm.io.perturber import perturb
 from flexarm.io.scenario import load_scenario, run_scenario, scenario_metrics
 
 BASE = load_scenario("paper-08")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from flexarm.io.scenario import load_scenario
-from flexarm.sim import batch, compile_cache
+from flexarm.sim import batch
 
 
 @pytest.fixture
@@ -21,7 +21,7 @@ def s():
     (True, 1, 10.0, "reference"),  # one run: the single run's loop
 ])
 def test_choice(monkeypatch, s, cached, n, duration, expected):
-    monkeypatch.setattr(compile_cache, "kernel_cached", lambda *a, **k: cached)
+    monkeypatch.setattr(batch, "compiled_or_cached", lambda entry: cached)
     assert batch.choose_kernel(n, duration, s.plant, s.controller) == expected
 
 
@@ -31,7 +31,7 @@ def test_auto_runs_the_chosen_kernel_with_the_same_numbers(monkeypatch, s):
     real = batch.run_prepared
     monkeypatch.setattr(batch, "run_prepared",
                         lambda args, **kw: chosen.append(kw["kernel"]) or real(args, **kw))
-    monkeypatch.setattr(compile_cache, "kernel_cached", lambda *a, **k: False)
+    monkeypatch.setattr(batch, "compiled_or_cached", lambda entry: False)
     short = s.sim.model_copy(update={"duration": 0.5})
     auto = batch.simulate_batch([s.plant] * 3, s.controller, short,
                                 metric_windows=(0.2, 0.3))

@@ -14,7 +14,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from flexarm.io.design import perturb
+from flexarm.io.perturber import perturb
 from flexarm.io.scenario import run_scenario, scenario_metrics
 from flexarm.sim.batch import METRIC_NAMES, simulate_batch
 

@@ -1,12 +1,12 @@
 """A study's chunk built with the fast perturbation (flexarm.io.perturber) gives the rows of
-the generic flexarm.io.design.perturb, bit for bit, an invalid sample's message included."""
+the generic flexarm.io.perturber.perturb, bit for bit, an invalid sample's message included."""
 
 from __future__ import annotations
 
 import pandas as pd
 
 import flexarm.io.perturber as perturber_module
-from flexarm.io.design import perturb
+from flexarm.io.perturber import perturb
 from flexarm.studies.chunk import run_chunk
 from flexarm.studies.montecarlo import mc_plan
 from flexarm.studies.plan import Variant

@@ -1,6 +1,6 @@
 """A study killed with SIGKILL half-way and started again ends with the same table.
 
-A real ``python -m flexarm.studies mc …`` process is killed once some chunks are on
+A real ``python -m flexarm mc …`` process is killed once some chunks are on
 disk; the same command then finishes the rest without touching the finished part
 files, and the final ``runs.parquet`` equals an uninterrupted in-process run's exactly.
 """
@@ -23,7 +23,7 @@ DIST = "plant.link.tip_mass=rel(25%)"
 
 
 def _command(out):
-    return [sys.executable, "-m", "flexarm.studies", "mc", "paper-08", "--dist", DIST,
+    return [sys.executable, "-m", "flexarm", "mc", "paper-08", "--dist", DIST,
             "--samples", str(SAMPLES), "--seed", str(SEED), "--chunk-size", str(CHUNK),
             "--set", "sim.duration=5.0", "-o", str(out), "-q"]
 

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from flexarm.errors import ParameterError
-from flexarm.io.design import perturb
+from flexarm.io.perturber import perturb
 from flexarm.params import SimSettings, plant_preset
 from flexarm.plant import model
 from flexarm.sim.engine import choose_substeps, substep_counts

@@ -37,7 +37,7 @@ def test_sweep_changes_the_plant_and_keeps_the_controller_nominal(short_base):
     plan = sweep_plan(short_base, ["plant.link.tip_mass=+50%"])
     table = run_plan(plan).table
     assert table["status"].tolist() == ["completed"]
-    from flexarm.io.design import perturb
+    from flexarm.io.perturber import perturb
 
     s = perturb(short_base, plan.variants[0].overrides)
     assert s.plant.link.tip_mass == pytest.approx(1.5 * short_base.plant.link.tip_mass)

@@ -217,3 +217,8 @@ def _from_kernel(result, mc: np.ndarray, T: float) -> PaperMetrics:
             f"(t_c = {text(mc)}) need sim.log_every = 1")
     return PaperMetrics(**om.metrics_from_accumulator(np.asarray(ma), np.asarray(used), T),
                         status=str(result.status))
+
+
+def scenario_metrics(s, result) -> PaperMetrics:
+    """:func:`paper_metrics` of a run of scenario ``s``, with the scenario's windows."""
+    return paper_metrics(result, t_c=s.metrics.t_c, t_p=s.metrics.t_p, t_f=s.sim.duration)

@@ -77,7 +77,7 @@ class StabilityMap:
 def stability_map(s, x: str = "J", y: str = "v", *, x_factors, y_factors, gains=None,
                   threads: int | None = None) -> StabilityMap:
     """Sweep scenario ``s`` over (x, y) factors; see the module docstring."""
-    from ..io.scenario import run_scenario
+    from ..sim.run import run_scenario
     from ..sim.batch import simulate_batch
 
     xf, yf = np.asarray(x_factors, float), np.asarray(y_factors, float)

@@ -8,7 +8,7 @@ group ``flexarm.controllers``) through
   :data:`flexarm.scenarios.PAPER_RUNS` (0.7, 0.8);
 * with ``robustness``, the **§6.2–6.5 battery** (:data:`flexarm.studies.paper.PAPER_STUDIES`):
   the true plant perturbed, each controller keeping its design model (the scenario's
-  ``controller.nominal``, :func:`flexarm.io.design.perturb`);
+  ``controller.nominal``, :func:`flexarm.io.perturber.perturb`);
 * with ``mc = N``, a **Monte Carlo** over the true plant (uniform relative perturbations in
   the battery's ranges, :data:`MC_RANGES`), one :func:`~flexarm.sim.batch.simulate_batch`
   per controller.
@@ -203,11 +203,11 @@ def _metrics(scenario, result) -> dict:
 
 
 def _summary(scenario, controller, result) -> dict:
-    """The record `flexarm run --json` prints (:func:`flexarm.jobs.run_summary`), of
+    """The record `flexarm run --json` prints (:func:`flexarm.io.scenario.run_summary`), of
     ``controller`` on ``scenario``: its verdict judged with that controller (λ̂ only for
     one that estimates it)."""
     from ..analysis.verdict import run_verdict
-    from ..jobs import run_summary
+    from ..io.scenario import run_summary
 
     s = scenario.model_copy(update={"controller": controller})
     metrics = _paper_metrics(scenario, result)
@@ -215,7 +215,7 @@ def _summary(scenario, controller, result) -> dict:
 
 
 def _with(scenario, overrides):
-    from ..io.design import perturb
+    from ..io.perturber import perturb
 
     return perturb(scenario, list(overrides)) if overrides else scenario
 
@@ -223,7 +223,8 @@ def _with(scenario, overrides):
 def _battery(scenario):
     """[(study, label, overrides, group key, is nominal)] of the §6.2–6.5 battery."""
     from ..studies.paper import PAPER_STUDIES
-    from ..studies.sweep import base_value, format_value
+    from ..io.scenario import format_value
+    from ..studies.sweep import base_value
 
     out = []
     for study in PAPER_STUDIES.values():
@@ -295,7 +296,8 @@ def _robustness(entry, scenario, params) -> dict:
 
 def mc_plants(scenario, n: int, seed: int = 0):
     """n true plants drawn around the scenario's: sample k from SeedSequence(seed, (k,))."""
-    from ..studies.sweep import base_value, format_value
+    from ..io.scenario import format_value
+    from ..studies.sweep import base_value
 
     bases = {k: float(base_value(scenario, k)) for k in MC_RANGES}
     plants = []

@@ -94,7 +94,7 @@ def excite(scenario, kind: str = "prbs", *, amplitude: float = 3.0, offset: floa
     for about a third of the time and out again; for another arm, check the contact share
     it reports (``result.signals["contact"]``) and the angles."""
     from ..control.replay import VoltageReplay
-    from ..jobs import scenario_of
+    from ..io.scenario import scenario_of
     from ..params import SimSettings
     from ..sim.engine import simulate
 

@@ -411,7 +411,7 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
     from scipy.special import stdtrit  # Student's t quantile (scipy.stats imports in ~1 s)
 
     from ..io.scenario import apply_overrides
-    from ..jobs import scenario_of
+    from ..io.scenario import scenario_of
 
     t0 = time.perf_counter()
     if not isinstance(log, ExperimentLog):

@@ -37,7 +37,6 @@ __all__ = [
     "expand_design",
     "mismatch",
     "nominal_differences",
-    "perturb",
     "unread_problems",
 ]
 
@@ -132,17 +131,6 @@ def expand_design(parsed: list[tuple[list[str], Any, str]]) -> list[tuple[list[s
         else:
             out.append((path, value, item))
     return out
-
-
-def perturb(s, overrides):
-    """``s`` with ``overrides`` applied as a study does: ``plant.`` keys change the true plant
-    only, the controller keeps its model (``design.`` keys change both).
-
-    A study perturbing one base many times uses :class:`flexarm.io.perturber.Perturber`,
-    this function specialised for plant numbers (pinned to it bit for bit)."""
-    from .scenario import apply_overrides
-
-    return apply_overrides(s, list(overrides), carry_nominal=False)
 
 
 def nominal_differences(s) -> list[str]:

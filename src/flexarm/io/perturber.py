@@ -1,7 +1,7 @@
-"""Many perturbations of one base scenario, cheaply: :func:`flexarm.io.design.perturb`
+"""Many perturbations of one base scenario, cheaply: :func:`perturb`
 specialised for a study's samples.
 
-The generic :func:`~flexarm.io.design.perturb` writes the base scenario to its table, sets
+The generic :func:`perturb` writes the base scenario to its table, sets
 the keys and validates the whole scenario again (the controller and its model included),
 about 1.5 ms a sample. A study perturbs one base thousands of times, almost always by
 numbers on the true plant's fields (``plant.motor.inertia=…``). For those,
@@ -23,9 +23,19 @@ from .._validation import Frozen
 from ..errors import ParameterError
 from ..params import PlantParams
 from .schema import initial_contact_problem
-from .design import UNREAD_NOMINAL, perturb
+from .design import UNREAD_NOMINAL
+from .scenario import apply_overrides
 
-__all__ = ["Perturber"]
+__all__ = ["Perturber", "perturb"]
+
+
+def perturb(s, overrides):
+    """``s`` with ``overrides`` applied as a study does: ``plant.`` keys change the true plant
+    only, the controller keeps its model (``design.`` keys change both).
+
+    A study perturbing one base many times uses :class:`Perturber`, this function
+    specialised for plant numbers (pinned to it bit for bit)."""
+    return apply_overrides(s, list(overrides), carry_nominal=False)
 
 
 def _float_field(cls: type[Frozen], name: str) -> bool:

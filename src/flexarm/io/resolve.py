@@ -430,7 +430,7 @@ def apply_overrides(s: Scenario, overrides: list[str] | tuple[str, ...], *,
 
     ``carry_nominal`` (the default, as a scenario file): a ``plant.`` key edits the design,
     the controller's model follows except where it states a mismatch. ``False`` (the
-    studies, :func:`flexarm.io.design.perturb`): a ``plant.`` key changes the true plant
+    studies, :func:`flexarm.io.perturber.perturb`): a ``plant.`` key changes the true plant
     only and the controller keeps its model. ``design.X`` sets both in either mode.
     """
     if isinstance(overrides, str):

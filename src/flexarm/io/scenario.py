@@ -66,13 +66,21 @@ Decisions (not forced by the issue):
 
 from __future__ import annotations
 
+import json
+import math
 import re
 import tomllib
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 
+from ..analysis.metrics import scenario_metrics
 from ..errors import ParameterError
+from ..sim.run import build, run_options, run_scenario
 
 from .resolve import (
     apply_overrides,
@@ -175,29 +183,70 @@ def scenario_to_toml(s: Scenario) -> str:
                  ("each marked with the plant's value" if table["nominal"] else "none"))
     return "\n".join(lines) + "\n"
 
-def build(s: Scenario):
-    """(plant, controller, settings) for :func:`flexarm.sim.engine.simulate`."""
-    return s.plant, s.controller, s.sim
+def run_summary(s, result, metrics, verdict) -> dict:
+    """The record of one run: ``flexarm run --json``'s object (metrics, message, the
+    scenario's λ, observer and F_d, the verdict as a dict, the flexarm version)."""
+    from .. import __version__
 
-def run_options(s: Scenario) -> dict:
-    """The keyword arguments of :func:`~flexarm.sim.engine.simulate` (and, each as a
-    one-element list, of :func:`~flexarm.sim.batch.simulate_batch`) a scenario sets beyond
-    (plant, controller, settings): its initial state, its sensors, its metric windows."""
-    return {"initial": s.initial, "sensors": s.sensors,
-            "metric_windows": (s.metrics.t_c, s.metrics.t_p)}
+    return {
+        "scenario": s.name, **metrics.to_dict(), "message": result.message,
+        "contact_ratio": s.plant.environment.contact_ratio,
+        "observer": getattr(s.controller, "observer", None),
+        "desired_force_N": s.controller.desired_force,
+        "verdict": verdict.to_dict(), "flexarm_version": __version__,
+    }
 
-def run_scenario(s: Scenario, *, method: str = "compiled", raise_on_failure: bool = False):
-    """Simulate a scenario; returns the :class:`~flexarm.sim.result.SimulationResult`."""
-    from ..sim.cost import check_log_memory
-    from ..sim.engine import simulate
 
-    plant, controller, settings = build(s)
-    check_log_memory(settings, controller)  # before anything is allocated
-    return simulate(plant, controller, settings, method=method, raise_on_failure=raise_on_failure,
-                    **run_options(s))
+def format_value(value) -> str:
+    """A value as a TOML literal for :func:`flexarm.io.scenario.apply_overrides`."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(value, str):
+        return json.dumps(value)
+    raise ParameterError(f"cannot set a value of type {type(value).__name__}: {value!r}")
 
-def scenario_metrics(s: Scenario, result):
-    """:func:`flexarm.analysis.metrics.paper_metrics` with the scenario's windows."""
-    from ..analysis.metrics import paper_metrics
 
-    return paper_metrics(result, t_c=s.metrics.t_c, t_p=s.metrics.t_p, t_f=s.sim.duration)
+def override_literal(key: str, value) -> str:
+    """A Python value as the TOML literal ``--set`` takes (strings quoted)."""
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, (bool, int, float)) or (hasattr(value, "dtype")
+                                                 and getattr(value, "ndim", 1) == 0):
+        return format_value(value)
+    raise ParameterError(f"overrides[{key!r}] = {value!r}: give a number, a bool or a string "
+                         "(as flexarm run --set takes)")
+
+
+def override_items(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
+    """``{key: value}`` (or ``["key=value", …]``, as the command line) → ``--set`` items."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, Mapping):
+        return [f"{k}={override_literal(k, v)}" for k, v in overrides.items()]
+    if isinstance(overrides, str):
+        raise ParameterError(f"overrides = {overrides!r}: give a mapping {{key: value}} or a "
+                             "list of 'key=value' items")
+    return [str(o) for o in overrides]
+
+
+def scenario_of(scenario, overrides=None):
+    """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario, with the
+    overrides applied (as ``--set``)."""
+    if isinstance(scenario, Scenario):
+        s = scenario
+    elif isinstance(scenario, (str, Path)):
+        s = load_scenario(scenario)
+    else:
+        raise ParameterError(f"scenario = {scenario!r}: give a shipped name ('paper-08'), a "
+                             ".toml path or a flexarm Scenario")
+    sets = override_items(overrides)
+    return apply_overrides(s, sets) if sets else s

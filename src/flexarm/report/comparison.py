@@ -7,6 +7,8 @@ how the baselines and the fixed-gain APIDSMC fare on the same arm.
 
 from __future__ import annotations
 
+from .section import QUICK_DURATION, make_section, section_failure
+
 KEY = "controllers"
 TITLE = "Controllers compared: APIDSMC + DO against its ablations and classic baselines"
 
@@ -52,17 +54,16 @@ def comparison_study(*, duration: float = 10.0, robustness: bool = True):
 
 def comparison_section(quick: bool, tick):
     """The report's Section (build.py's hook): the study, or why it is missing."""
-    from .build import QUICK_DURATION, _failure, _section
 
     try:
         import flexarm.evaluation.compare  # noqa: F401
     except ImportError as exc:
-        return _section(KEY, "Not in the paper:", TITLE,
+        return make_section(KEY, "Not in the paper:", TITLE,
                         unavailable=f"section not available: {exc}")
     tick("controllers compared")
     try:
         study = comparison_study(duration=QUICK_DURATION if quick else 10.0,
                                  robustness=not quick)
     except Exception as exc:
-        return _section(KEY, "Not in the paper:", TITLE, unavailable=_failure(exc))
-    return _section(KEY, "Not in the paper:", TITLE, study)
+        return make_section(KEY, "Not in the paper:", TITLE, unavailable=section_failure(exc))
+    return make_section(KEY, "Not in the paper:", TITLE, study)

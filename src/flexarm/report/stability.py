@@ -4,6 +4,8 @@ cycle (:mod:`flexarm.analysis.stability`, ``docs/stability.md``)."""
 
 from __future__ import annotations
 
+from .section import QUICK_DURATION, make_section, section_failure
+
 KEY = "stability"
 SECTION = "§4"
 TITLE = "Stability: the Lyapunov conditions and bounds (eqs. 48–53) against the runs"
@@ -57,11 +59,10 @@ def stability_study(*, duration: float = 10.0):
 
 def stability_section(quick: bool, tick):
     """The report's Section (build.py's hook): the study, or why it is missing."""
-    from .build import QUICK_DURATION, _failure, _section
 
     tick("stability bounds")
     try:
         study = stability_study(duration=QUICK_DURATION if quick else 10.0)
     except Exception as exc:
-        return _section(KEY, SECTION, TITLE, unavailable=_failure(exc))
-    return _section(KEY, SECTION, TITLE, study)
+        return make_section(KEY, SECTION, TITLE, unavailable=section_failure(exc))
+    return make_section(KEY, SECTION, TITLE, study)

@@ -21,6 +21,8 @@ import math
 from importlib import resources
 from pathlib import Path
 
+from .section import QUICK_DURATION, make_section, section_failure
+
 KEY = "tuning"
 SECTION = "Not in the paper:"
 TITLE = "Tuned gains: is there an APIDSMC + DO gain set that meets §6.3–6.5?"
@@ -47,7 +49,7 @@ def load_result(path=None) -> dict:
 
 def gain_sets(result: dict) -> list[str]:
     """The best gains as ``--set`` overrides."""
-    from ..studies.sweep import format_value
+    from ..io.scenario import format_value
 
     return [f"{k}={format_value(v)}" for k, v in result["best_params"].items()]
 
@@ -193,13 +195,12 @@ def tuning_study(*, duration: float | None = None, workers=None, result: dict | 
 
 def tuning_section(quick: bool, tick):
     """The report's Section (build.py's hook): the study, or why it is missing."""
-    from .build import QUICK_DURATION, _failure, _section
 
     tick("tuned gains against §6.3–6.5")
     try:
         study = tuning_study(duration=QUICK_DURATION if quick else None)
     except ImportError as exc:
-        return _section(KEY, SECTION, TITLE, unavailable=f"section not available: {exc}")
+        return make_section(KEY, SECTION, TITLE, unavailable=f"section not available: {exc}")
     except Exception as exc:
-        return _section(KEY, SECTION, TITLE, unavailable=_failure(exc))
-    return _section(KEY, SECTION, TITLE, study)
+        return make_section(KEY, SECTION, TITLE, unavailable=section_failure(exc))
+    return make_section(KEY, SECTION, TITLE, study)

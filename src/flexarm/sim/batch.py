@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import call_compiled
+from .._jit import call_compiled, compiled_or_cached
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
@@ -152,13 +152,17 @@ def choose_kernel(n_variants: int, duration: float, plant, controller) -> str:
         return "lockstep"
     if n_variants <= 1:
         return "reference"
-    from .compile_cache import kernel_cached
-
     try:
-        return "lockstep" if kernel_cached(plant, controller, batch=True,
-                                           unknown=False) else "reference"
+        return "lockstep" if compiled_or_cached(lockstep_entry(plant, controller)) \
+            else "reference"
     except Exception:  # pragma: no cover - cannot tell: the kernel that compiles fastest
         return "reference"
+
+
+def lockstep_entry(plant, controller):
+    """The numba dispatcher of the lockstep kernel that runs batches of ``plant`` +
+    ``controller`` (its own instance per block layout, :attr:`PreparedBatch.lane_sizes`)."""
+    return prepare_batch([plant], controller, SimSettings()).lockstep_kernel().lockstep_batch
 
 
 def run_prepared(batch: PreparedBatch, *, parallel: bool = True,

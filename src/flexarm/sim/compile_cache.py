@@ -13,20 +13,18 @@ caller that wants to time it (the CLI's "compiling …" line).
 
 from __future__ import annotations
 
-import os
+from .._jit import compiled_or_cached
+from ..params import InitialState
+from ..plant.model import initial_state, model_of, plant_vector
+from ._codegen import loop_module
+from .batch import lockstep_entry, simulate_batch
+from .engine import simulate
 
 
 def _kernel_entry(plant, controller, *, batch: bool | str):
     """The numba dispatcher a run (or a batch) of ``plant`` + ``controller`` calls."""
-    if batch is True or batch == "lockstep":  # its own instance (PreparedBatch.lane_sizes)
-        from ..params import SimSettings
-        from .batch import prepare_batch
-
-        return prepare_batch([plant], controller, SimSettings()).lockstep_kernel().lockstep_batch
-    from ..params import InitialState
-    from ..plant.model import initial_state, model_of, plant_vector
-    from ._codegen import loop_module
-
+    if batch is True or batch == "lockstep":
+        return lockstep_entry(plant, controller)
     p = plant_vector(plant)
     nx = initial_state(p, InitialState()).shape[0]
     step = type(controller).step_function
@@ -42,12 +40,7 @@ def kernel_cached(plant, controller, *, batch: bool | str = False,
     True or ``"lockstep"`` the lockstep batch kernel, ``"reference"`` the per-variant
     batch kernel."""
     try:
-        entry = _kernel_entry(plant, controller, batch=batch)
-        if entry.signatures:  # already compiled in this process
-            return True
-        from .._numba_internals import index_path
-
-        return os.path.exists(index_path(entry))
+        return compiled_or_cached(_kernel_entry(plant, controller, batch=batch))
     except Exception:
         return unknown
 
@@ -57,11 +50,7 @@ def compile_kernel(plant, controller, settings, *, batch: bool | str = False) ->
     (``batch`` as :func:`kernel_cached`'s)."""
     one = settings.model_copy(update={"duration": settings.sample_time, "log_every": 1})
     if batch:
-        from .batch import simulate_batch
-
         simulate_batch([plant], controller, one,
                        kernel="reference" if batch == "reference" else "lockstep")
     else:
-        from .engine import simulate
-
         simulate(plant, controller, one)

@@ -96,7 +96,7 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
 
     scenarios: list = []
     messages: list[str] = []
-    perturb = Perturber(base)  # flexarm.io.design.perturb, fast for plant numbers
+    perturb = Perturber(base)  # flexarm.io.perturber.perturb, fast for plant numbers
     for v in variants:
         try:
             # the true plant is perturbed, the controller keeps its model (flexarm.io.design)

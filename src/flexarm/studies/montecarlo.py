@@ -28,7 +28,8 @@ import numpy as np
 from ..errors import ParameterError
 from .plan import LazyVariants
 from .runner import StudyPlan, Variant, run_chunk
-from .sweep import base_value, format_value
+from ..io.scenario import format_value
+from .sweep import base_value
 
 __all__ = [
     "Distribution",
@@ -155,7 +156,7 @@ def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: 
     for key, b in bases.items():
         if isinstance(b, bool) or not isinstance(b, (int, float)):
             raise ParameterError(f"--dist {key}: the base value {b!r} is not a number")
-    from ..io.design import perturb
+    from ..io.perturber import perturb
 
     perturb(base, [f"{k}={format_value(float(b))}" for k, b in bases.items()])
     config = {"distributions": [d.describe() for d in dists], "samples": int(samples),

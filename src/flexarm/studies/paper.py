@@ -43,7 +43,8 @@ from ..analysis.claims import Claim, StudyReport
 from ..errors import ParameterError
 from ..params import DEG_PER_RAD
 from .runner import StudyPlan, Variant, run_plan
-from .sweep import base_value, format_value
+from ..io.scenario import format_value
+from .sweep import base_value
 
 __all__ = ["PAPER_STUDIES", "PaperStudy", "paper_plan", "run_paper_study"]
 

@@ -13,7 +13,8 @@ from typing import Any
 
 
 from ..errors import ParameterError
-from ..sim.status import Status
+from ..io.design import controller_model
+from .summary import STATUSES, summarize  # noqa: F401  (STATUSES re-exported)
 
 
 
@@ -55,7 +56,6 @@ TRACE_SIGNALS = ("motor_angle", "tip_angle", "contact_angle", "contact_force",
 
 TRACE_INTERNALS = ("theta_d", "sigma", "lambda_hat", "K_P", "K_I", "K_D")
 
-STATUSES = tuple(s.value for s in Status)
 
 @dataclass(frozen=True)
 class Variant:
@@ -170,8 +170,5 @@ class StudyResult:
     damaged_parts: tuple = ()         # parts found damaged and recomputed (name and why)
 
     def summary(self, **kw) -> dict:
-        from ..io.design import controller_model
-        from .summary import summarize
-
         return {**summarize(self.table, **kw),
                 "controller_model": controller_model(self.plan.base)}

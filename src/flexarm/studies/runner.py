@@ -2,7 +2,7 @@
 
 A study is a base :class:`~flexarm.io.scenario.Scenario` and a list of
 :class:`Variant` s, each a list of ``key.path=value`` overrides (as ``flexarm run
---set``, applied with :func:`flexarm.io.design.perturb`: a ``plant.`` key changes the true
+--set``, applied with :func:`flexarm.io.perturber.perturb`: a ``plant.`` key changes the true
 plant and the controller keeps the base's model; ``design.`` changes both). The variants are cut
 into chunks; each chunk is one call of :func:`flexarm.sim.batch.simulate_batch` (all
 cores through numba's ``prange`` locally, or one serial batch per Dask worker thread).
@@ -32,11 +32,13 @@ is a row with status ``"invalid"`` and the error message.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import os
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -503,7 +505,6 @@ def _pipeline(plan: StudyPlan, todo: list[int], workers, kernel: str, finish) ->
     :func:`~flexarm.studies.chunk.run_chunk`'s, so the rows are the same bit for bit; a
     chunk is written as soon as its rows are made, and an interrupted study waits for the
     part in hand before it stops (it loses at most the chunk in the kernel)."""
-    from concurrent.futures import ThreadPoolExecutor
 
     def prepare(i):
         start, vs = plan.chunk(i)
@@ -514,9 +515,9 @@ def _pipeline(plan: StudyPlan, todo: list[int], workers, kernel: str, finish) ->
         finish(i, chunk_table(work, results), tr)
 
     pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexarm-chunk")
+    written = None
     try:
         ahead = pool.submit(prepare, todo[0])
-        written = None
         for k, i in enumerate(todo):
             work = ahead.result()
             if k + 1 < len(todo):
@@ -526,6 +527,13 @@ def _pipeline(plan: StudyPlan, todo: list[int], workers, kernel: str, finish) ->
                 written.result()  # the previous part is on disk (or its error raised)
             written = pool.submit(rows, i, work, results)
         written.result()
+    except BaseException:
+        # interrupted: the finished chunk's part still reaches disk (it was queued before
+        # the next chunk's preparation, which is dropped), then the interruption goes on
+        if written is not None and not written.done():
+            with contextlib.suppress(Exception):
+                written.result()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..sim.status import Status
 
-from .plan import (
-    STATUSES,
-)
+#: a run's outcomes (:class:`flexarm.sim.status.Status`), in the order they are counted
+STATUSES = tuple(s.value for s in Status)
 
 
 SUMMARY_METRICS = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",

@@ -26,9 +26,10 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.scenario import format_value
 from .runner import StudyPlan, Variant
 
-__all__ = ["MAX_RUNS", "Axis", "base_value", "format_value", "parse_axis", "sweep_plan"]
+__all__ = ["MAX_RUNS", "Axis", "base_value", "parse_axis", "sweep_plan"]
 
 #: the largest sweep (as Monte Carlo's samples): a bigger grid is refused before allocation
 MAX_RUNS = 10_000_000
@@ -71,26 +72,6 @@ def base_value(scenario, key: str):
     if deg:
         return float(node) * DEG_PER_RAD
     return node
-
-
-def format_value(value) -> str:
-    """A value as a TOML literal for :func:`flexarm.io.scenario.apply_overrides`."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(value, str):
-        import json
-
-        return json.dumps(value)
-    raise ParameterError(f"cannot set a value of type {type(value).__name__}: {value!r}")
 
 
 def _split_top(text: str) -> list[str]:
@@ -197,7 +178,7 @@ def sweep_plan(base, axes: list[Axis] | list[str], *, mode: Literal["grid", "oat
             f"sweep: the {mode} has {n_runs:.3g} runs ({how}), more than the limit of "
             f"{MAX_RUNS} runs; give fewer values per axis, fewer axes, or --oat (one at a "
             "time)")
-    from ..io.design import perturb
+    from ..io.perturber import perturb
 
     bases = {a.key: base_value(base, a.key) for a in axes}
     # the keys are checked by setting each to its own base value (values are checked per run)

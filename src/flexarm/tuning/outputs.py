@@ -105,7 +105,7 @@ def trials_table(problem, trials):
 
 def best_scenario(problem, trials):
     from ..io.scenario import apply_overrides
-    from ..studies.sweep import format_value
+    from ..io.scenario import format_value
 
     best = _best(trials)
     if best is None:

@@ -1,7 +1,7 @@
 """The uncertainty set of a robust objective and how its runs are aggregated.
 
 The set is the nominal run (the true plant as designed) followed by perturbed true plants
-(the controller keeps its model, :func:`flexarm.io.design.perturb`): Monte Carlo samples of
+(the controller keeps its model, :func:`flexarm.io.perturber.perturb`): Monte Carlo samples of
 ``--dist`` distributions (the syntax and seeding of ``flexarm mc``,
 :func:`flexarm.studies.montecarlo.mc_plan`) and/or the corners of the paper's studies
 (:data:`flexarm.studies.paper.PAPER_STUDIES`, each relative change taken on *this*
@@ -81,7 +81,8 @@ def aggregate(values, how: str) -> float:
 def corner_variants(base, names) -> list[Variant]:
     """The perturbed runs (not the unperturbed one) of the named paper studies on ``base``."""
     from ..studies.paper import PAPER_STUDIES
-    from ..studies.sweep import base_value, format_value
+    from ..io.scenario import format_value
+    from ..studies.sweep import base_value
 
     out: list[Variant] = []
     seen: dict[tuple, int] = {}

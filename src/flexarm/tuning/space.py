@@ -55,7 +55,7 @@ class Param:
 
 
 def _literal(v) -> str:
-    from ..studies.sweep import format_value
+    from ..io.scenario import format_value
 
     return format_value(v)
 

@@ -127,7 +127,7 @@ def baseline_variant(baseline: dict):
     """The run of the scenario's own gains on the nominal plant, as a variant of any trial's
     scenario (its searched keys set back; ``plant.`` keys as ``design.``, both models)."""
     from ..studies.runner import Variant
-    from ..studies.sweep import format_value
+    from ..io.scenario import format_value
 
     return Variant(overrides=tuple(f"{_design_key(k)}={format_value(v)}"
                                    for k, v in baseline.items()), label=BASELINE_LABEL)
@@ -171,7 +171,7 @@ class TuneProblem:
 
 
 def _overrides(values: dict) -> list[str]:
-    from ..studies.sweep import format_value
+    from ..io.scenario import format_value
 
     return [f"{k}={format_value(v)}" for k, v in values.items()]
 
