@@ -8,7 +8,7 @@ path Fig. 15 is saved beside the first as fig15.png. This is the headline compar
 
 from _common import parse, run, save
 
-from flexarm.plots import fig14, fig15
+from flexarm.figures.runs import fig14, fig15
 
 if __name__ == "__main__":
     args = parse(__doc__.splitlines()[0], ("output", "output15"))

@@ -8,7 +8,7 @@ Five panels: (a) θd and the tip angle θt [deg], (b) contact force F_e and F_d 
 
 from _common import parse, run, save
 
-from flexarm.plots import fig7
+from flexarm.figures.runs import fig7
 
 if __name__ == "__main__":
     args = parse(__doc__.splitlines()[0], ("output",))

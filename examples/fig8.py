@@ -5,7 +5,7 @@
 
 from _common import parse, run, save
 
-from flexarm.plots import fig8
+from flexarm.figures.runs import fig8
 
 if __name__ == "__main__":
     args = parse(__doc__.splitlines()[0], ("output",))

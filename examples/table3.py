@@ -9,7 +9,7 @@ criteria (eq. 54 normalises by t_f), only a smoke test.
 from _common import parse, run, save
 
 from flexarm.analysis.metrics import paper_metrics
-from flexarm.report.figures import table3_figure
+from flexarm.figures.table3 import table3_figure
 
 if __name__ == "__main__":
     args = parse(__doc__.splitlines()[0], ("output",))

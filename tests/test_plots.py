@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexarm import plots
+from flexarm.figures import runs as plots
 from flexarm.io.scenario import apply_overrides, load_scenario, run_scenario
 from flexarm.params import DEG_PER_RAD
 

@@ -3,9 +3,9 @@
 ==========================  ====================================================================
 what                        figures (``name`` → :class:`~matplotlib.figure.Figure`)
 ==========================  ====================================================================
-result file (``.nc``)       ``fig7``, ``fig8``, ``fig9`` of :mod:`flexarm.plots` (those whose
+result file (``.nc``)       ``fig7``, ``fig8``, ``fig9`` of :mod:`flexarm.figures.runs` (those whose
                             signals the run has: a PD run has no λ̂ or gains)
-sweep directory             ``sweep-<metric>`` (:func:`flexarm.studies.figures.sweep_figure`)
+sweep directory             ``sweep-<metric>`` (:func:`flexarm.figures.studies.sweep_figure`)
 Monte Carlo directory       ``mc-<metric>``: histogram and ECDF (``mc_figure``, same module)
 paper study directory       ``study-<metric>`` over its perturbed keys, and its paper figure
                             (Figs. 10–14) when the directory kept traces
@@ -33,7 +33,7 @@ RESULT_SUFFIXES = (".nc", ".nc4", ".netcdf")
 
 
 class SavedRun:
-    """A run read back from its result file, seen as a result by :mod:`flexarm.plots`:
+    """A run read back from its result file, seen as a result by :mod:`flexarm.figures.runs`:
     ``t``, ``run[name]``, ``plant``, ``controller`` (from the stored scenario) and the first
     contact from the stored events."""
 
@@ -72,7 +72,7 @@ class SavedRun:
         return float(times[0]) if times.size else float("nan")
 
 
-#: run figures: name → (function of :mod:`flexarm.plots`, signals it needs)
+#: run figures: name → (function of :mod:`flexarm.figures.runs`, signals it needs)
 RUN_FIGURES = {
     "fig7": ("fig7", ("tip_angle", "contact_force", "coupling_torque", "sigma",
                       "applied_voltage")),
@@ -82,7 +82,7 @@ RUN_FIGURES = {
 
 
 def run_figures(path: Path, metrics: Sequence[str] | None = None) -> dict:
-    from . import plots
+    from .figures import runs as plots
     from .io.results import read_run, scenario_of
 
     if metrics:
@@ -113,7 +113,7 @@ def _base_scenario(manifest: dict):
 
 
 def _sweep(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .studies.figures import sweep_figure
+    from .figures.studies import sweep_figure
 
     config = manifest.get("config", {})
     keys = [a["key"] for a in config.get("axes", [])]
@@ -122,13 +122,13 @@ def _sweep(directory: Path, manifest: dict, table, metrics, base) -> dict:
 
 
 def _mc(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .studies.figures import mc_figure
+    from .figures.studies import mc_figure
 
     return {f"mc-{m}": mc_figure(table, m, base=base) for m in metrics}
 
 
 def _paper(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .studies.figures import sweep_figure
+    from .figures.studies import sweep_figure
     from .studies.paper import PAPER_STUDIES, _add_measures, _figures
 
     config = manifest.get("config", {})
@@ -156,7 +156,7 @@ STUDY_DRAWERS: dict[str, Callable] = {"sweep": _sweep, "mc": _mc, "paper": _pape
 
 
 def study_figures(directory: Path, metrics: Sequence[str] | None = None) -> dict:
-    from .studies.figures import check_metrics
+    from .figures.studies import check_metrics
     from .studies.runner import read_table
 
     path = directory / "manifest.json"

@@ -52,7 +52,7 @@ def test_version_answers_fast_and_imports_nothing_heavy():
     assert proc.returncode == 0 and proc.stdout.startswith("flexarm "), proc
     probe = ("import sys, flexarm.cli; "
              "print(','.join(m for m in ('numba', 'matplotlib', 'xarray', 'scipy', 'pandas', "
-             "'h5netcdf', 'flexarm.sim', 'flexarm.plots') if m in sys.modules))")
+             "'h5netcdf', 'flexarm.sim', 'flexarm.figures.runs') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "", f"import flexarm.cli imported: {out}"

@@ -12,9 +12,9 @@ from flexarm.cli import app
 from flexarm.io.results import write_netcdf
 from flexarm.io.scenario import apply_overrides, run_scenario
 from flexarm.params import DEG_PER_RAD
-from flexarm.plots import STAMP_GID
+from flexarm.figures.runs import STAMP_GID
 from flexarm.saved_figures import figures_of
-from flexarm.studies.figures import failed_runs
+from flexarm.figures.studies import failed_runs
 from flexarm.studies.montecarlo import mc_plan
 from flexarm.studies.runner import run_plan
 from flexarm.studies.sweep import sweep_plan

@@ -102,9 +102,9 @@ def _plain(x):
 
 
 def _write(comparison, payload, output: Path) -> list[Path]:
-    from ..evaluation.compare_plots import mc_boxplots, responses
+    from ..figures.compare import mc_boxplots, responses
     from ..io.results import write_text
-    from ..plots import save_figures
+    from ..figures.runs import save_figures
 
     out = Path(output)
     written = [write_text(out / "compare.json", json.dumps(payload, indent=2) + "\n"),

@@ -149,7 +149,7 @@ def table3(
                           "degrees to newtons. Δ: relative difference from the paper's number.",
                           markup=False)
         if output is not None:
-            from ..plots import save_figures
+            from ..figures.runs import save_figures
 
             for lam in TABLE3_SCENARIOS:
                 save_figures((results[(lam, "with_do")], results[(lam, "without_do")]), output,

@@ -27,7 +27,7 @@ def plot_(
     """Draw a saved run (Figs. 7–9) or a study: sweep heatmap or line, Monte Carlo histograms
     and empirical CDFs, the paper figure of a study with traces; failed runs marked."""
     with _errors(verbose):
-        from ..plots import save_figures
+        from ..figures.runs import save_figures
         from ..saved_figures import figures_of
 
         _output(output, create=False)  # the one -o check, before any work

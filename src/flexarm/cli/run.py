@@ -105,7 +105,7 @@ def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
         return [write_netcdf(result, s, output, command=command)]
     from ..io.results import provenance, write_text
     from ..io.scenario import scenario_to_toml
-    from ..plots import save_figures
+    from ..figures.runs import save_figures
 
     paths = save_figures(result, output)
     prov = {k: v for k, v in provenance(s, result, command=command).items()

@@ -71,7 +71,7 @@ def stability_(
             _console().print(table)
             _console().print(result.message, markup=False)
         if output is not None:
-            from ..plots import save_figures
+            from ..figures.runs import save_figures
 
             save_figures({"stability": stability_figure(report, traces)}, output)
             write_text(Path(output) / "stability.json", json.dumps(record, indent=2) + "\n")

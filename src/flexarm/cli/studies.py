@@ -172,7 +172,7 @@ def register(app: typer.Typer) -> None:
     ):
         """Run one of the paper's robustness studies; print its claims beside our numbers."""
         with _errors(verbose):
-            from ..plots import save_figures
+            from ..figures.runs import save_figures
             from ..studies.paper import PAPER_STUDIES, run_paper_study
 
             if name not in PAPER_STUDIES:

@@ -558,7 +558,7 @@ def write_identification(ident: Identification, directory) -> list[Path]:
     from .._atomic import atomic_write
     from ..io.results import write_text
     from ..io.scenario import scenario_to_toml
-    from ..plots import save_figures
+    from ..figures.runs import save_figures
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)

@@ -100,7 +100,7 @@ def modelling_readings(scenario) -> list[tuple[str, str, str]]:
 # --------------------------------------------------------------------------- build
 def _nominal_sections(quick: bool, tick) -> list[Section]:
     from ..io.scenario import load_scenario, run_scenario, scenario_metrics
-    from ..plots import fig7, fig8, fig9, fig14, fig15
+    from ..figures.runs import fig7, fig8, fig9, fig14, fig15
     from .nominal import (
         NOMINAL_SCENARIOS,
         measures,
@@ -108,7 +108,7 @@ def _nominal_sections(quick: bool, tick) -> list[Section]:
         observer_nominal_report,
         table3_report,
     )
-    from .figures import table3_figure
+    from ..figures.table3 import table3_figure
 
     runs, meas = {}, {}
     for lam, names in NOMINAL_SCENARIOS.items():

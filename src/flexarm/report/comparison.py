@@ -17,7 +17,7 @@ def comparison_study(*, duration: float = 10.0, robustness: bool = True):
     """A :class:`~flexarm.analysis.claims.StudyReport` of the five default controllers."""
     from ..analysis.claims import Claim, StudyReport
     from ..evaluation.compare import compare
-    from ..evaluation.compare_plots import responses
+    from ..figures.compare import responses
     from ..io.scenario import apply_overrides, load_scenario
 
     s = load_scenario("paper-08")

@@ -445,8 +445,8 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
 # --------------------------------------------------------------------------- figures
 def _figures(study: PaperStudy, table, traces, base=None) -> dict:
     """The study's paper figure from its traces: failed runs dash-dotted, stamped with ``base``."""
-    from .. import plots
-    from .figures import failed_runs
+    from ..figures import runs as plots
+    from ..figures.studies import failed_runs
 
     if traces is None:
         return {}

@@ -169,7 +169,7 @@ def write_outputs(problem, trials, directory) -> list[Path]:
     """Write best.toml, trials.parquet, tune.json and the two figures; returns the paths."""
     from ..io.results import write_text
     from ..io.scenario import scenario_to_toml
-    from ..plots import save_figures
+    from ..figures.runs import save_figures
     from .._atomic import atomic_write
 
     out = Path(directory)

@@ -12,8 +12,8 @@ Runs whose task failed (``verdict_passed`` false) or that did not complete (``st
 are marked in every figure: a red-edged cell with ✗ in a heatmap, a red ✗ on a line, a
 separate red histogram and red ticks under the ECDF; runs without a value (diverged,
 failed, invalid) are counted in the title. Every figure carries its base scenario
-(:func:`flexarm.plots.stamp`). Figures are :class:`matplotlib.figure.Figure` objects made
-without pyplot, as in :mod:`flexarm.plots`.
+(:func:`flexarm.figures.runs.stamp`). Figures are :class:`matplotlib.figure.Figure` objects made
+without pyplot, as in :mod:`flexarm.figures.runs`.
 """
 
 from __future__ import annotations
@@ -142,7 +142,7 @@ def sweep_figure(table, keys: Sequence[str], metric: str, *, mode: str = "grid",
                  base=None, title: str = ""):
     """The metric of a sweep over its keys (see the module's table); ``base``: the base
     scenario, for the stamp (and the base values of a one-at-a-time sweep)."""
-    from ..plots import stamp
+    from .runs import stamp
 
     failed = failed_runs(table)
     keys = list(keys)
@@ -173,7 +173,7 @@ def sweep_figure(table, keys: Sequence[str], metric: str, *, mode: str = "grid",
 def mc_figure(table, metric: str, *, base=None, title: str = ""):
     """Histogram and empirical CDF of ``metric`` over the completed runs of a Monte Carlo;
     runs whose task failed in red (a histogram of their own, ticks under the ECDF)."""
-    from ..plots import stamp
+    from .runs import stamp
 
     failed = failed_runs(table)
     values = table[metric].to_numpy(dtype=float)

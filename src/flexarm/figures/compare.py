@@ -6,7 +6,7 @@
   completed).
 
 Plain :class:`matplotlib.figure.Figure` objects (no pyplot), saved with
-:func:`flexarm.plots.save_figures`.
+:func:`flexarm.figures.runs.save_figures`.
 """
 
 from __future__ import annotations
