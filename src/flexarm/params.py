@@ -20,10 +20,11 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ._validation import Frozen
 from .errors import ParameterError
+from .plant import registry as link_models
 
 #: Degrees per radian, g = 180/π: the factor of the per-degree rule (spec §1).
 DEG_PER_RAD = 180.0 / math.pi
@@ -131,15 +132,23 @@ class PlantParams(Frozen):
 
     ``link_model = "lumped"`` (default) is the paper's massless link with a tip mass;
     it needs 0 < λ < 1. ``"beam"`` is the distributed-mass beam of ``beam``, which also
-    takes contact at the tip (λ = 1).
+    takes contact at the tip (λ = 1). Any other registered name is another package's
+    model (:mod:`flexarm.plant.registry`, entry-point group ``flexarm.link_models``).
     """
 
     motor: MotorParams
     friction: FrictionParams
     link: LinkParams
     environment: EnvironmentParams
-    link_model: Literal["lumped", "beam"] = "lumped"
+    link_model: str = Field("lumped", description="the link model's registered name")
     beam: BeamModelParams | None = None
+
+    @field_validator("link_model")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        if not link_models.is_registered(name):
+            raise ValueError(link_models.choices())
+        return name
 
     @model_validator(mode="after")
     def _model_fits(self):

@@ -10,19 +10,24 @@ import pytest
 
 from flexarm.errors import ParameterError
 from flexarm.params import SimSettings, plant_preset
-from flexarm.plant.model import LINK_MODELS, model_named, plant_vector, with_derived
+from flexarm.plant import registry
+from flexarm.plant.model import model_named, plant_vector, with_derived
 
 
 def test_every_model_declares_the_interface():
     hooks = ("consts", "link", "deriv", "events", "reset", "input_jump", "measure",
-             "initial_mode", "plant_array" if False else "with_derived", "initial_state",
-             "state_size", "state_names")
-    for name in LINK_MODELS:
+             "initial_mode", "plant_array", "with_derived", "initial_state", "state_size",
+             "state_names")
+    kinds = {}
+    for name in registry.BUILTIN:
         mod = model_named(name)
         missing = [h for h in hooks if not hasattr(mod, h)]
         assert not missing, (name, missing)
         assert mod.NAME == name
         assert len(mod.EVENTS) == mod.NEV == len(mod.EVENT_TOL)
+        assert isinstance(mod.KIND, int) and 0 <= mod.KIND < registry.FIRST_EXTERNAL_KIND
+        kinds[mod.KIND] = name
+    assert kinds == {0: "lumped", 1: "integrator", 2: "beam"}  # the plant vectors as before
 
 
 def test_unknown_plant_kind_is_refused_not_run_as_lumped():

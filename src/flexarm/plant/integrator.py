@@ -10,7 +10,7 @@ import numpy as np
 
 from .._jit import INLINE_IN_LANES, njit
 from . import lumped
-from .layout import MODE_CONTACT, MODE_SLIP, PLANT_INTEGRATOR
+from .layout import MODE_CONTACT, MODE_SLIP, NP, P_KIND, PLANT_INTEGRATOR, fill_common_slots
 
 NAME = "integrator"
 KIND = PLANT_INTEGRATOR
@@ -59,6 +59,15 @@ def measure(x, contact, slip, C, aux, y):
 def initial_mode(x, p, mode):
     mode[MODE_CONTACT] = 0
     mode[MODE_SLIP] = 1
+
+
+def plant_array(plant) -> np.ndarray:
+    """The kernel vector of a PlantParams: the common slots and this model's kind (nothing
+    reads them: ẋ = u)."""
+    p = np.zeros(NP)
+    p[P_KIND] = KIND
+    fill_common_slots(p, plant)
+    return p
 
 
 def with_derived(p: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ the single place that says which slot holds what.
 """
 
 # ---- plant parameter vector p (float64)
-P_KIND = 0  # 0 = lumped flexible link, 1 = integrator test plant (ẋ = u), 2 = beam
+P_KIND = 0  # the link model's KIND code (flexarm.plant.registry: 0–99 flexarm's, others ≥ 100)
 P_J = 1  # motor-side inertia J [kg m²]
 P_V = 2  # motor-side viscous friction v [N m s/rad]
 P_N = 3  # gear ratio n
@@ -29,8 +29,10 @@ P_MI21 = 19
 P_MI22 = 20
 NP = 21
 
-PLANT_LUMPED = 0
-PLANT_INTEGRATOR = 1
+# the built-in models' kind codes (each model declares its own as KIND; another package's
+# model needs no line here, flexarm.plant.registry checks that no two codes clash)
+PLANT_LUMPED = 0  # lumped flexible link: plant/lumped.py
+PLANT_INTEGRATOR = 1  # integrator test plant (ẋ = u): plant/integrator.py
 PLANT_BEAM = 2  # distributed-mass beam: plant/beam_plant.py (own state layout and p tail)
 
 # ---- beam plant tail (PLANT_BEAM only): p[NP + B_*], after the NP common slots.

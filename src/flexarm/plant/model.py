@@ -1,53 +1,52 @@
-"""The link-model interface: which models there are, and the array-side functions of each.
+"""The link-model interface: the models by name and kind, and the array-side functions of each.
 
 A link model is a module that supplies the compiled hooks of
 :mod:`flexarm.plant.lumped`'s table (``consts``, ``link``, ``deriv``, ``events``, ``reset``,
 ``input_jump``, ``measure``, ``initial_mode``), its declared ``EVENTS``/``EVENT_TOL``/``NEV``
 (the common event codes of :mod:`flexarm.plant.layout`), ``NAME``, ``KIND`` (the code in
 the plant vector's kind slot) and the Python-side ``plant_array``, ``with_derived``,
-``initial_state`` and ``state_size``. The integrator and the closed loop are written once
-over the hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`) and instantiated per
-model by :mod:`flexarm.sim._codegen`.
+``initial_state``, ``state_size`` and ``state_names``. The integrator and the closed loop
+are written once over the hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`)
+and instantiated per model by :mod:`flexarm.sim._codegen`.
 
-Adding a model: write its module, add one line to :data:`LINK_MODELS`.
+Adding a model: write its module (in any package: decorate its hooks with :func:`hook`)
+and register it under the entry-point group ``flexarm.link_models``; the names, the kind
+codes and their checks are :mod:`flexarm.plant.registry`'s. Nothing here names a model.
 """
 
 from __future__ import annotations
 
-import importlib
+import threading
 from types import ModuleType
 
 import numpy as np
 
+from .._jit import INLINE_IN_LANES, njit
 from ..errors import ParameterError
+from . import registry
 from .layout import P_KIND
 
-#: link models: name → module (one line per model)
-LINK_MODELS = {
-    "lumped": "flexarm.plant.lumped",
-    "beam": "flexarm.plant.beam_plant",
-    "integrator": "flexarm.plant.integrator",
-}
+
+def hook(fn):
+    """Compile a link model's hook: numba ``@njit``, cached on disk, its body inlined into
+    the lockstep batch kernel's lane loops (which LLVM vectorises) and called everywhere
+    else (what flexarm's own models do)."""
+    return njit(cache=True, inline=INLINE_IN_LANES)(fn)
 
 
 def model_named(name: str) -> ModuleType:
-    """The module of the link model called ``name``."""
-    if name not in LINK_MODELS:
-        raise ParameterError(f"link_model = {name!r}: valid link models are "
-                             f"{sorted(LINK_MODELS)}")
-    return importlib.import_module(LINK_MODELS[name])
+    """The module of the link model called ``name`` (:func:`flexarm.plant.registry.model_named`)."""
+    return registry.model_named(name)
 
 
 def model_of(p: np.ndarray) -> ModuleType:
     """The link-model module of plant vector ``p`` (by its kind slot)."""
     kind = float(p[P_KIND]) if len(p) else None
-    for name in LINK_MODELS:
-        mod = model_named(name)
-        if kind == mod.KIND:
-            return mod
-    codes = {model_named(n).KIND: n for n in LINK_MODELS}
-    raise ParameterError(f"plant_vector kind slot p[{P_KIND}] = {kind!r}: valid kinds are "
-                         f"{codes}")
+    mod = None if kind is None else registry.model_of_kind(kind)
+    if mod is None:
+        raise ParameterError(f"plant_vector kind slot p[{P_KIND}] = {kind!r}: valid kinds are "
+                             f"{registry.kinds()}")
+    return mod
 
 
 def state_size(p: np.ndarray) -> int:
@@ -88,6 +87,8 @@ def initial_state(p: np.ndarray, initial) -> np.ndarray:
 #: sub-steps and then batches it, two calls for one plant vector (≈ 0.3 ms each)
 _RATES: dict[bytes, float] = {}
 _RATES_KEPT = 256
+#: the table's lock: threads (identification's pool of runs) evict the same oldest entry
+_RATES_LOCK = threading.Lock()
 
 
 def fastest_rate(p: np.ndarray) -> float:
@@ -96,9 +97,10 @@ def fastest_rate(p: np.ndarray) -> float:
     rate = _RATES.get(key)
     if rate is None:
         rate = _fastest_rate(p)
-        if len(_RATES) >= _RATES_KEPT:
-            _RATES.pop(next(iter(_RATES)))  # the oldest
-        _RATES[key] = rate
+        with _RATES_LOCK:
+            if len(_RATES) >= _RATES_KEPT:
+                _RATES.pop(next(iter(_RATES)))  # the oldest
+            _RATES[key] = rate
     return rate
 
 

@@ -104,6 +104,7 @@ def advance_module(model: ModuleType, nx: int) -> ModuleType:
     if model is _advance_template.model and nx == _advance_template.NX:
         mod = _advance_template
     else:
+        claim_module_caches(model)  # a model of another package: its cache goes stale with ours
         hooks = f"import {model.__name__} as model\n\nNX = {int(nx)}\n"
         mod = _instantiate(_advance_template, hooks, [_source_of(model)],
                            f"advance_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
