@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 import flexarm
 from flexarm.control.pd import HoldVoltage
 from flexarm.errors import ParameterError
-from flexarm.io.scenario import load_scenario, run_scenario
+from flexarm.io.scenario import load_scenario, run_scenario, scenario_from_dict
 from flexarm.params import InitialState, PlantParams, SimSettings, plant_preset
 from flexarm.plant import registry
 from flexarm.plant.model import model_of, plant_vector
@@ -306,3 +306,15 @@ def test_scenario_file_with_the_cli(tmp_path, registered):
     assert there["verdict"]["passed"] and abs(there["force_final_N"] - 5.0) < 1e-3
     assert there.keys() == here.metrics.keys()
     np.testing.assert_equal(there, json.loads(json.dumps(here.metrics)))
+
+
+def test_the_paper_controller_designs_on_the_lumped_model_of_an_outside_plant(registered):
+    """A scenario's APIDSMC (the default controller) believes in the lumped link of the
+    plant's numbers whatever the plant's link model, as for the beam; a [nominal] that
+    names the outside model itself is refused."""
+    s = scenario_from_dict({"name": "x", "plant": {"link_model": NAME}})
+    assert s.plant.link_model == NAME and s.controller.nominal.link_model == "lumped"
+    assert s.controller.nominal.link == s.plant.link
+    with pytest.raises(ParameterError, match=rf"nominal\.link_model = '{NAME}'"):
+        scenario_from_dict({"name": "x", "plant": {"link_model": NAME},
+                            "nominal": {"link_model": NAME}})

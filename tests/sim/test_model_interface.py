@@ -93,3 +93,18 @@ def test_generated_copies_import_absolutely_at_any_indent():
     out = _absolute_imports(text, "flexarm.sim")
     assert out == ("from flexarm._jit import njit\nfrom flexarm.sim import _advance as plant\n"
                    "    from flexarm.x.y import z\n")
+
+
+def test_builtin_models_need_no_entry_point_scan(monkeypatch):
+    """Every run routes its plant vector to its model, and a study validates thousands of
+    PlantParams: the built-in models are found without scanning the installed packages'
+    entry points (≈ 10 ms a scan)."""
+    from flexarm.plant.model import model_of
+
+    def no_scan(group=None):
+        raise AssertionError("entry points scanned")
+
+    monkeypatch.setattr(registry, "entry_points", no_scan)
+    for name in ("lumped", "beam"):
+        plant = plant_preset("paper", contact_ratio=0.8, link_model=name)
+        assert model_of(plant_vector(plant)).NAME == name

@@ -482,15 +482,16 @@ class APIDSMC(ImpedanceTask, CompiledController):
 
     @classmethod
     def design_model(cls, design: dict, given: dict) -> dict:
-        """Block III's fictitious arm is the lumped link (eq. 27): a beam plant's model is
-        the lumped link of the same length, tip mass and stiffness, unless ``[nominal]``
-        names a link model itself (then a beam is refused). The model's contact ratio is
+        """Block III's fictitious arm is the lumped link (eq. 27): the model of a plant of
+        another link model (the beam, another package's) is the lumped link of the same
+        length, tip mass and stiffness, unless ``[nominal]`` names a link model itself
+        (then any other than the lumped is refused). The model's contact ratio is
         never read (λ̂ is estimated); a plant touching at its tip (λ = 1, beam only)
         leaves it at the default upper bound of λ̂ so the lumped model stays valid."""
         if not isinstance(design, dict):  # not a table: the scenario's check says so
             return design
         model = dict(design)
-        if model.get("link_model") == "beam" and "link_model" not in given:
+        if model.get("link_model", "lumped") != "lumped" and "link_model" not in given:
             model["link_model"] = "lumped"
         env = model.get("environment")
         if (model.get("link_model", "lumped") == "lumped" and isinstance(env, dict)

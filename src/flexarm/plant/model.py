@@ -5,9 +5,12 @@ A link model is a module that supplies the compiled hooks of
 ``input_jump``, ``measure``, ``initial_mode``), its declared ``EVENTS``/``EVENT_TOL``/``NEV``
 (the common event codes of :mod:`flexarm.plant.layout`), ``NAME``, ``KIND`` (the code in
 the plant vector's kind slot) and the Python-side ``plant_array``, ``with_derived``,
-``initial_state``, ``state_size`` and ``state_names``. The integrator and the closed loop
-are written once over the hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`)
-and instantiated per model by :mod:`flexarm.sim._codegen`.
+``initial_state``, ``state_size`` and ``state_names``. ``link`` and ``measure`` read the
+state, the mode and the parameters in ``C``, never the held input (a sample's measurement
+is taken as the input jumps: the compiled loops pass the last interval's constants, the
+Python loop those of u = 0). The integrator and the closed loop are written once over the
+hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`) and instantiated per model by
+:mod:`flexarm.sim._codegen`.
 
 Adding a model: write its module (in any package: decorate its hooks with :func:`hook`)
 and register it under the entry-point group ``flexarm.link_models``; the names, the kind

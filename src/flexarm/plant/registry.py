@@ -53,6 +53,11 @@ _LOADED: dict[str, ModuleType] = {}
 _KINDS: dict[float, str] = {}
 
 
+#: every name an entry-point scan found: a plant of another package's model validates its
+#: name once per process, not once per PlantParams (a scan costs ≈ 10 ms)
+_FOUND: set[str] = set()
+
+
 def _registered() -> dict[str, str]:
     """The other packages' link models: name → module (the first registration of a name,
     and never a built-in name)."""
@@ -60,6 +65,7 @@ def _registered() -> dict[str, str]:
     for ep in entry_points(group=GROUP):
         if ep.name not in BUILTIN:
             found.setdefault(ep.name, ep.value)
+    _FOUND.update(found)
     return found
 
 
@@ -70,7 +76,7 @@ def available() -> dict[str, str]:
 
 def is_registered(name: str) -> bool:
     """Whether ``name`` is a link model's (a built-in name needs no entry-point scan)."""
-    return name in BUILTIN or name in _LOADED or name in _registered()
+    return name in BUILTIN or name in _FOUND or name in _registered()
 
 
 def choices() -> str:
