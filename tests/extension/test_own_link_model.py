@@ -318,3 +318,18 @@ def test_the_paper_controller_designs_on_the_lumped_model_of_an_outside_plant(re
     with pytest.raises(ParameterError, match=rf"nominal\.link_model = '{NAME}'"):
         scenario_from_dict({"name": "x", "plant": {"link_model": NAME},
                             "nominal": {"link_model": NAME}})
+
+
+def test_a_lane_form_names_an_inner_model_by_public_names(registered):
+    """The controller contract's LaneForm.advance needs no private module: advance_of gives
+    the compiled advance of a link model by its registered name — the very instance the
+    shipped APIDSMC's lane form and the plant's own paths run."""
+    from flexarm.control.apidsmc import apidsmc_step_lanes
+    from flexarm.plant.model import advance_of, compiled
+
+    assert advance_of("lumped") is apidsmc_step_lanes.advance
+    plant = _plant()
+    assert advance_of(NAME) is compiled(plant_vector(plant))
+    assert advance_of(NAME).NX == rigid.NX
+    with pytest.raises(ParameterError, match=r"advance_of\('beam'\).*give nx"):
+        advance_of("beam")

@@ -51,7 +51,8 @@ class LaneForm(NamedTuple):
     is best written, as :mod:`flexarm.control.apidsmc` does, from the very pieces the step
     is composed of. A step without one runs whole, lane by lane.
 
-    * ``advance``: the :mod:`flexarm.sim._advance` instance of the inner link model;
+    * ``advance``: the compiled advance of the inner link model,
+      :func:`flexarm.plant.model.advance_of` (e.g. ``advance_of("lumped")``);
     * ``begin(k, t, y, cp, cs) -> (go, x, contact, slip, C, nsub, dt)``: the step up to the
       inner advance: the inner model's state tuple, mode and interval constants, to be
       advanced over [0, dt] in ``nsub`` RK4 sub-steps when ``go``;

@@ -63,6 +63,22 @@ def compiled(p: np.ndarray) -> ModuleType:
     return advance_module(model_of(p), state_size(p))
 
 
+def advance_of(name: str, nx: int | None = None) -> ModuleType:
+    """The compiled integrator instance of the link model called ``name`` with an
+    ``nx``-slot state (default: the model's ``NX``): what a controller's lane form names as
+    the advance of its inner model (:class:`flexarm.control.base.LaneForm`), by a public
+    name. For the lumped model it is the instance APIDSMC's fictitious arm runs."""
+    from ..sim._codegen import advance_module
+
+    mod = model_named(name)
+    if nx is None:
+        nx = getattr(mod, "NX", None)
+        if nx is None:
+            raise ParameterError(f"advance_of({name!r}): the model's state size depends on "
+                                 "its plant vector; give nx (its state_size(p))")
+    return advance_module(mod, int(nx))
+
+
 def plant_vector(plant) -> np.ndarray:
     """Kernel parameter vector of validated :class:`~flexarm.params.PlantParams`."""
     return model_named(plant.link_model).plant_array(plant)
