@@ -199,6 +199,9 @@ def test_unregistered_name_is_one_clear_error():
     with pytest.raises(ParameterError, match=r"link_model = 'ext-nowhere': valid link models "
                        r"are \[.*'beam'.*'lumped'.*\].*flexarm\.link_models"):
         plant_preset("paper").replace(link_model="ext-nowhere")
+    with pytest.raises(ParameterError, match=r"plant\.link_model = 'ext-nowhere': valid link "
+                       r"models are .*'lumped'\] \(others register .*\) \(the link"):
+        scenario_from_dict({"name": "x", "plant": {"link_model": "ext-nowhere"}})
 
 
 def _fake(monkeypatch, name, kind, declared=None):

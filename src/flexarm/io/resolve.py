@@ -177,6 +177,8 @@ def _format_errors(errors: list[dict], deg_paths: dict) -> list[str]:
             msg = "must be a finite number (NaN and inf are not allowed)"
         name = user_loc[-1] if user_loc else ""
         extra = "" if kind == "literal_error" else _range_text(info, name, scale)
+        if kind == "value_error" and extra.startswith("expected "):
+            extra = ""  # the type was right: the field's own check said what is valid
         if extra:
             msg += f"; {extra}"
         if info is not None and info.description:
