@@ -32,7 +32,7 @@ from . import _numba_internals as internals
 PACKAGE_ROOT = Path(__file__).resolve().parent
 
 #: The loops over a block's lanes that LLVM vectorises (the lockstep batch kernel,
-#: :mod:`flexarm.sim._lockstep` and :func:`flexarm.sim._advance.substep_lanes`): they need
+#: :mod:`flexarm.sim._lockstep` and :func:`flexarm.plant._advance.substep_lanes`): they need
 #: their callees' bodies in their own IR, so that the loop holds no call.
 LANE_LOOPS = frozenset({"substep_lanes", "_sample_end_lanes", "_ticks"})
 
@@ -280,7 +280,7 @@ def claim_module_caches(module: ModuleType) -> list[str]:
     outside flexarm (a user's controller step and what it imports) under :func:`cache_dir`.
 
     flexarm's kernels call such a step with flexarm's own numba types (the lockstep
-    kernel's lane views, :mod:`flexarm.sim._lanerow`); numba would key the step's cache on
+    kernel's lane views, :mod:`flexarm.kernel.lanerow`); numba would key the step's cache on
     the user's file alone, so after a flexarm upgrade it would load an index that pickles
     types which have changed or gone — an ``AttributeError`` deep in numba, or machine
     code for an old memory layout. Under the source-hash directory a changed flexarm gets

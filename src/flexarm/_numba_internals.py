@@ -10,7 +10,7 @@ dispatcher's ``stats``; flexarm needs four things beyond that:
   to tell whether a kernel is cached without compiling it
   (:mod:`flexarm.sim.compile_cache`);
 * ``numba.np.unsafe.ndarray.to_fixed_tuple``, an array as a tuple of scalars (the state in
-  registers, :mod:`flexarm.sim._advance`);
+  registers, :mod:`flexarm.plant._advance`);
 * the ``_nrt`` option of ``njit``, to compile the lockstep sample loop without reference
   counting (:mod:`flexarm.sim._lockstep`).
 

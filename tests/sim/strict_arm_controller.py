@@ -25,7 +25,7 @@ from flexarm.control.apidsmc import (
 from flexarm.control.base import LaneForm
 from flexarm.estimation.fictitious_arm import fict_start, fict_store
 from flexarm.plant.layout import Y_THM
-from flexarm.sim import _advance
+from flexarm.plant import _advance
 
 MAX_SWITCHES = 0
 

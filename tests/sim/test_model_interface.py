@@ -87,10 +87,10 @@ def test_compiled_python_and_checking_paths_share_the_model():
 
 
 def test_generated_copies_import_absolutely_at_any_indent():
-    from flexarm.sim._codegen import _absolute_imports
+    from flexarm.kernel.codegen import absolute_imports
 
     text = "from .._jit import njit\nfrom . import _advance as plant\n    from ..x.y import z\n"
-    out = _absolute_imports(text, "flexarm.sim")
+    out = absolute_imports(text, "flexarm.sim")
     assert out == ("from flexarm._jit import njit\nfrom flexarm.sim import _advance as plant\n"
                    "    from flexarm.x.y import z\n")
 

@@ -62,7 +62,7 @@ from ..plant.layout import (
     Y_THM,
 )
 from ..plant.lumped import plant_array
-from ..sim import _advance as lumped_advance
+from ..plant import _advance as lumped_advance
 from .base import CompiledController, Internal, LaneForm
 from .impedance import (
     check_target_stiffness,

@@ -2,7 +2,7 @@
 
 Per arm, the very per-sample pieces of the engine's loop (:mod:`flexarm.sim._loop`): the
 held voltage saturated at ±u_sat, the stuck motor's break-away test at the sample, the
-lumped model's located-event advance (:func:`flexarm.sim._advance.advance_c`) and the
+lumped model's located-event advance (:func:`flexarm.plant._advance.advance_c`) and the
 in-kernel metrics of eq. (54) (:mod:`flexarm.sim._online_metrics`), so that a controller
 driven through an environment gives the run :func:`flexarm.simulate` gives. Then the task:
 the reward (:mod:`flexarm.envs.task`) and the termination tests, written to flat arrays.
@@ -17,7 +17,7 @@ import numpy as np
 from .._jit import njit
 from ..control.trajectory import trajectory
 from ..plant.layout import NY, P_USAT, Y_CONTACT, Y_FE, Y_THT
-from ..sim import _advance as adv
+from ..plant import _advance as adv
 from ..sim._online_metrics import (
     A_TCONTACT,
     M_FD,

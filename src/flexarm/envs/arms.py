@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..plant.layout import NY
 from ..plant.model import initial_state, plant_vector
-from ..sim import _advance as adv
+from ..plant import _advance as adv
 from ..sim._online_metrics import A_TCONTACT, NMA, metrics_from_accumulator, metrics_reset
 from ..sim.engine import choose_substeps, metric_config
 from . import _step

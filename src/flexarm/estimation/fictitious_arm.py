@@ -3,7 +3,7 @@
 The fictitious arm is the lumped link model itself (:mod:`flexarm.plant.lumped`) with the
 *nominal* parameters and the estimated contact ratio λ̂, its motor driven kinematically
 by the measured motor angle θm (linearly interpolated within each sample): the same
-hooks, integrated and event-located by the same :func:`flexarm.sim._advance.advance_c` as
+hooks, integrated and event-located by the same :func:`flexarm.plant._advance.advance_c` as
 the plant. It yields θt^f, θc^f, θ̇c^f, the contact-force estimate F̂e and the coupling
 torque Γ_l^f; eq. (24) moves λ̂ by α(Γ_l^f − Γ_l) each sample while the fictitious arm is
 in contact.
@@ -22,7 +22,7 @@ from .._jit import INLINE_IN_LANES, njit
 from ..errors import ParameterError
 from ..plant.lumped import consts_at, contact_matrix_inverse, contact_stiff_rate, link
 from ..plant.layout import P_C, P_KE, P_L, P_M, P_TAU, P_VE
-from ..sim._advance import advance_c
+from ..plant._advance import advance_c
 
 F_THM, F_DTHM, F_THT, F_DTHT, F_THC, F_S, F_CONTACT, F_NEV = range(8)
 NF = 10  # F_NEV holds two counters (events, events beyond the log = all of them)

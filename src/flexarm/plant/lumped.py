@@ -18,7 +18,7 @@ hook                what
 ==================  =========================================================================
 
 The array-form functions below (:func:`link_outputs`, :func:`motor_accel`,
-:func:`link_contact`) and those of :mod:`flexarm.sim._advance` (``rhs``, ``event_values``,
+:func:`link_contact`) and those of :mod:`flexarm.plant._advance` (``rhs``, ``event_values``,
 ``apply_event``, for any model; :mod:`flexarm.plant.model` routes to them) call these
 same hooks: the kernel, the Python loop, the batch, the checking path and Block III's
 fictitious arm all run one definition.

@@ -9,7 +9,7 @@ the plant vector's kind slot) and the Python-side ``plant_array``, ``with_derive
 state, the mode and the parameters in ``C``, never the held input (a sample's measurement
 is taken as the input jumps: the compiled loops pass the last interval's constants, the
 Python loop those of u = 0). The integrator and the closed loop are written once over the
-hooks (:mod:`flexarm.sim._advance`, :mod:`flexarm.sim._loop`) and instantiated per model by
+hooks (:mod:`flexarm.plant._advance`, :mod:`flexarm.sim._loop`) and instantiated per model by
 :mod:`flexarm.sim._codegen`.
 
 Adding a model: write its module (in any package: decorate its hooks with :func:`hook`)
@@ -24,8 +24,10 @@ from types import ModuleType
 
 import numpy as np
 
-from .._jit import INLINE_IN_LANES, njit
+from .._jit import INLINE_IN_LANES, claim_module_caches, njit
 from ..errors import ParameterError
+from ..kernel.codegen import INSTANCES, instantiate, source_of
+from . import _advance as _advance_template
 from . import registry
 from .layout import P_KIND
 
@@ -56,10 +58,25 @@ def state_size(p: np.ndarray) -> int:
     return int(model_of(p).state_size(p))
 
 
-def compiled(p: np.ndarray) -> ModuleType:
-    """The compiled integrator instance (:mod:`flexarm.sim._advance`) of p's link model."""
-    from ..sim._codegen import advance_module
+def advance_module(model: ModuleType, nx: int) -> ModuleType:
+    """The :mod:`flexarm.plant._advance` instance for link-model module ``model`` with an
+    ``nx``-slot state."""
+    key = ("advance", model.__name__, nx)
+    if key in INSTANCES:
+        return INSTANCES[key]
+    if model is _advance_template.model and nx == _advance_template.NX:
+        mod = _advance_template
+    else:
+        claim_module_caches(model)  # a model of another package: its cache goes stale with ours
+        hooks = f"import {model.__name__} as model\n\nNX = {int(nx)}\n"
+        mod = instantiate(_advance_template, hooks, [source_of(model)],
+                           f"advance_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+    INSTANCES[key] = mod
+    return mod
 
+
+def compiled(p: np.ndarray) -> ModuleType:
+    """The compiled integrator instance (:mod:`flexarm.plant._advance`) of p's link model."""
     return advance_module(model_of(p), state_size(p))
 
 
@@ -68,8 +85,6 @@ def advance_of(name: str, nx: int | None = None) -> ModuleType:
     ``nx``-slot state (default: the model's ``NX``): what a controller's lane form names as
     the advance of its inner model (:class:`flexarm.control.base.LaneForm`), by a public
     name. For the lumped model it is the instance APIDSMC's fictitious arm runs."""
-    from ..sim._codegen import advance_module
-
     mod = model_named(name)
     if nx is None:
         nx = getattr(mod, "NX", None)
@@ -134,7 +149,7 @@ _JAC_STEP = 1e-7
 def fastest_rates(P: np.ndarray) -> np.ndarray:
     """:func:`fastest_rate` of every row of a stack of plant vectors ``P`` (n, NP): the
     Jacobians at rest of each row (free and in contact) by forward differences of the
-    compiled right-hand side (:func:`flexarm.sim._advance.rest_jacobians`), their
+    compiled right-hand side (:func:`flexarm.plant._advance.rest_jacobians`), their
     eigenvalues in one batched LAPACK call (a study's variants, thousands at a time)."""
     P = np.asarray(P, dtype=float)
     if P.ndim != 2:

@@ -9,13 +9,13 @@ It computes what :func:`flexarm.sim._loop.closed_loop_batch` (the per-variant re
 kernel) computes, bit for bit, in another order:
 
 * A block of W variants keeps its plant states and interval constants as structure of
-  arrays (slot i of lane l at ``B[(r0 + i)·W + l]``, :mod:`flexarm.sim._lanes`), and every
+  arrays (slot i of lane l at ``B[(r0 + i)·W + l]``, :mod:`flexarm.kernel.lanes`), and every
   other per-variant vector the sample touches — measurement, loop state, sensor, metric
   configuration and accumulators, plant vector, the controller's parameters, state and
   internals — the same way in the loop buffer Z, whose row offsets are compile-time
   constants (:data:`SIZES`, an instance per vector lengths). B, Z and the controller's
   inner buffer FB are flat views of one allocation. A lane sees each vector as a
-  :class:`~flexarm.sim._lanerow.LaneRow`, so the controller, the sensor and the metrics
+  :class:`~flexarm.kernel.lanerow.LaneRow`, so the controller, the sensor and the metrics
   run on it unchanged.
 * Each sample: the measurement, the sensor and the controller up to its inner model run
   lane by lane; the inner model (APIDSMC's fictitious arm) advances for all lanes
@@ -29,7 +29,7 @@ kernel) computes, bit for bit, in another order:
   vectorises) takes the sub-step with the model's own hooks and tests the model's event
   functions at both ends with the reference's firing rule. A lane whose event fires is
   not updated there: it redoes that sub-step alone through the scalar located-event path
-  — :func:`flexarm.sim._advance.advance_c` over exactly that sub-step [t_k + j·h, t_k +
+  — :func:`flexarm.plant._advance.advance_c` over exactly that sub-step [t_k + j·h, t_k +
   (j+1)·h] (one sub-step of length h: the very expressions of the reference's sub-step
   j) — and rejoins the block.
 * Lanes whose variant has fewer sub-steps than the block's largest are masked in the
@@ -65,12 +65,12 @@ from ._kernel import (
     sense,
     tick_saturate,
 )
-from ._lanerow import flat_view, lane_row
-from ._lanes import float_count, float_slots, lane_get, lane_put, lane_select
+from ..kernel.lanerow import flat_view, lane_row
+from ..kernel.lanes import float_count, float_slots, lane_get, lane_put, lane_select
 from ._online_metrics import NMA, NMC, metrics_events, metrics_reset, metrics_tick
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
-from . import _advance as plant
+from ..plant import _advance as plant
 from ..control.basic import hold_step as controller_step
 
 #: lengths of the variants' plant vector, controller parameter and state vectors and
@@ -147,7 +147,7 @@ else:
     @njit(cache=True, inline="always")
     def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none, no_p, nev):
         """The inner model of every lane that runs it, one sub-step at a time for all
-        lanes together (:func:`flexarm.sim._advance.substep_lanes` of its advance); a lane
+        lanes together (:func:`flexarm.plant._advance.substep_lanes` of its advance); a lane
         whose event fires redoes that sub-step alone through the located path and is
         marked failed (run flag −1) past the step's ``max_events`` events in the sample.
 
@@ -188,7 +188,7 @@ else:
 
 # ---- the block's loop buffer Z (lane stride LANES, rows below): every per-variant vector the
 # sample touches besides the plant's (B) and the inner model's (FB) buffers, each lane's
-# view of it a LaneRow (flexarm.sim._lanerow); its row offsets are compile-time constants
+# view of it a LaneRow (flexarm.kernel.lanerow); its row offsets are compile-time constants
 # (SIZES), so LLVM proves the lanes of a loop over them independent
 NPV, NCPV, NCSV, NINTV = SIZES
 Z_Y = 0  # the true plant signals y
@@ -263,7 +263,7 @@ def _plant_length(C0):
 def block_views(BUF, C0):
     """(B, Z, FB): the plant's, the loop's and the inner model's rows of block buffer BUF,
     flat views at constant offsets (made in the function that uses them, so that LLVM sees
-    one object, :mod:`flexarm.sim._lanerow`)."""
+    one object, :mod:`flexarm.kernel.lanerow`)."""
     nb = _plant_length(C0)
     return flat_view(BUF, 0), flat_view(BUF, nb), flat_view(BUF, nb + NZ * LANES)
 

@@ -34,7 +34,7 @@ from ._kernel import (
 from ._online_metrics import metrics_events, metrics_reset
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
-from . import _advance as plant
+from ..plant import _advance as plant
 from ..control.basic import hold_step as controller_step
 # --- end of hooks ---
 

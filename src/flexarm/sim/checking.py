@@ -4,7 +4,7 @@ Between samples the plant is integrated by :func:`scipy.integrate.solve_ivp` (DO
 tight tolerances) with the link model's own event functions as terminal events
 (direction −1), restarting after each mode switch; the right-hand side, the event
 functions and the resets are the model's hooks (through their array forms,
-:mod:`flexarm.sim._advance`), the same ones the compiled loop runs. It is slow (one
+:mod:`flexarm.plant._advance`), the same ones the compiled loop runs. It is slow (one
 ``solve_ivp`` call per sample and per event) and exists to validate the compiled path.
 
 Its event rule is the kernel's: an event fires when its function goes from > 0 to ≤ 0;

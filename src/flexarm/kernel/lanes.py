@@ -19,6 +19,10 @@ from __future__ import annotations
 from numba import types
 from numba.extending import overload
 
+#: lanes per block: the stride of a block's buffer, a compile-time constant (a block may
+#: use fewer lanes)
+LANES = 16
+
 
 def float_count(t):
     """Length of a tuple type whose every element is float64, else None."""

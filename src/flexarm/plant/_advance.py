@@ -19,11 +19,11 @@ from numba.extending import overload
 from .. import _numba_internals
 from .._jit import INLINE_IN_LANES, njit
 from .._tuples import axpy, into_array, rk4_sum
-from ..plant.layout import MODE_CONTACT, MODE_SLIP
-from ._lanes import float_count, lane_get, lane_put, lane_select
+from ..kernel.lanes import LANES, float_count, lane_get, lane_put, lane_select
+from .layout import MODE_CONTACT, MODE_SLIP
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
-from ..plant import lumped as model
+from . import lumped as model
 
 NX = 6
 # --- end of hooks ---
@@ -171,10 +171,7 @@ def advance_c(x, contact, slip, C, t0, dt, nsub, ev_t, ev_code, ev_x, n_ev, max_
 
 
 # ------------------------------------------------ lanes (the lockstep batch, _lockstep.py)
-#: lanes per block: the stride of a block's buffer, a compile-time constant (a block may
-#: use fewer lanes)
-LANES = 16
-# rows of a block's buffer B (slot r of lane l at B[r·LANES + l], :mod:`flexarm.sim._lanes`):
+# rows of a block's buffer B (slot r of lane l at B[r·LANES + l], :mod:`flexarm.kernel.lanes`):
 # the state, the mode (as floats), the run flag of the interval (1 running, 0 not, −1
 # failed in it), the lane's sub-step count and length, the event flag of a sub-step, the
 # held input, then the interval constants when they are all floats

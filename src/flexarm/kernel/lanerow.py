@@ -3,7 +3,7 @@
 The lockstep kernel (:mod:`flexarm.sim._lockstep`) keeps each per-variant vector of a
 block — the controller's state and parameters, the plant vector, the measurement, the
 metric accumulators — as rows of one flat float buffer with the lane stride S (a
-compile-time constant, :data:`flexarm.sim._advance.LANES`): slot m of a vector that starts
+compile-time constant, :data:`flexarm.kernel.lanes.LANES`): slot m of a vector that starts
 at row r0 is ``Z[(r0 + m)·S + l]`` for lane l. A *lane row* (:func:`lane_row`) is lane l's
 view of that vector: ``v[m]`` reads and ``v[m] = a`` writes that slot, ``v[a:b]`` is the
 view of slots a … b − 1, ``len(v)`` and ``v.shape`` are the vector's length. Code written
@@ -39,7 +39,7 @@ from numba.extending import (
     register_model,
 )
 
-from ._advance import LANES
+from .lanes import LANES
 
 
 class StridedView(types.Type):
