@@ -437,8 +437,6 @@ def test_bad_task_and_scenario_are_refused():
         FlexarmEnv("paper-08", force_weight=-1.0)
     with pytest.raises(ParameterError, match="workspace_deg"):
         FlexarmEnv("paper-08", workspace_deg=(10.0, -10.0))
-    with pytest.raises(ParameterError, match="lumped model only"):
-        FlexarmEnv("paper-08", overrides={"plant.link_model": "beam"})
     with pytest.raises(ParameterError, match="num_envs = 0"):
         FlexarmVectorEnv(0)
     with pytest.raises(ParameterError, match="render_mode"):

@@ -1,11 +1,19 @@
 """The environments' compiled step: N arms over one control period in one call.
 
-Per arm, the very per-sample pieces of the engine's loop (:mod:`flexarm.sim._loop`): the
-held voltage saturated at ±u_sat, the stuck motor's break-away test at the sample, the
-lumped model's located-event advance (:func:`flexarm.sim._advance.advance_c`) and the
-in-kernel metrics of eq. (54) (:mod:`flexarm.sim._online_metrics`), so that a controller
-driven through an environment gives the run :func:`flexarm.simulate` gives. Then the task:
-the reward (:mod:`flexarm.envs.task`) and the termination tests, written to flat arrays.
+A thin driver over the engine's own per-sample code (:mod:`flexarm.sim._sample`, the code
+:func:`flexarm.sim._loop.closed_loop` runs around its controller): per arm, the action as
+the controller's voltage through :func:`~flexarm.sim._sample.sample_hold` (delay,
+saturation, the metrics of eq. (54), the break-away test, the located-event advance of the
+scenario's link model), then :func:`~flexarm.sim._sample.sample_measure` (the true signals
+and the sensor model: encoder, differenced rate, Γ_l offset and the seeded noise), so that
+a controller driven through an environment gives the run :func:`flexarm.simulate` gives,
+bit for bit. Then the task: the reward (:mod:`flexarm.envs.task`) and the termination
+tests, written to flat arrays.
+
+Written once for every link model: this module, as it stands, is the instance for the
+lumped model; :func:`flexarm.sim._codegen.sampled_module` writes the instance for any
+other by replacing the block of hook imports below
+(:func:`flexarm.envs.arms.step_kernel`).
 """
 
 from __future__ import annotations
@@ -16,15 +24,16 @@ import numpy as np
 
 from .._jit import njit
 from ..control.trajectory import trajectory
-from ..plant.layout import NY, P_USAT, Y_CONTACT, Y_FE, Y_THT
-from ..sim import _advance as adv
-from ..sim._online_metrics import (
-    A_TCONTACT,
-    M_FD,
-    M_TRAJ,
-    metrics_events,
-    metrics_tick,
-)
+from ..plant.layout import NY, Y_CONTACT, Y_FE, Y_THT
+from ..sim._kernel import NSIG, TICK_CONTINUE, TICK_DIVERGED, is_diverged, tick_apply
+from ..sim._online_metrics import A_TCONTACT, M_FD, M_TRAJ
+
+# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+from ..sim import _sample as sample
+# --- end of hooks ---
+
+plant = sample.plant
+model = sample.model
 
 #: the termination and truncation reasons, bits of an arm's flag (task order)
 END_DIVERGED = 1  # non-finite, or an observation outside its physical range
@@ -38,24 +47,48 @@ END_NAMES = ((END_DIVERGED, "diverged"), (END_FAILED, "failed"), (END_WORKSPACE,
 
 # the task vector ``cfg`` (built by flexarm.envs.arms.Arms)
 (C_T, C_NTICKS, C_ACTION_BOUND, C_ACTION_SCALE, C_ACTION_TOL, C_W_TRACK, C_W_FORCE,
- C_TERM_COST, C_WS_LO, C_WS_HI, C_MAX_LOSS, C_DIVERGENCE) = range(12)
-NCFG = 12
+ C_TERM_COST, C_WS_LO, C_WS_HI, C_MAX_LOSS, C_DIVERGENCE, C_DIV_ANGLE) = range(13)
+NCFG = 13
 _RAD2DEG = 180.0 / math.pi
 
 
 @njit(cache=True)
-def step_arms(P, X, MODE, Y, K, LASTC, NSUB, MA, MC, ACTIVE, U, cfg, LOW, HIGH, OBS, REWARD,
-              FLAGS, max_ev):
+def reset_arms(ROWS, P, X, MODE, UA, LS, Y, YM, SP, NOISE, T):
+    """The arms at indices ``ROWS`` at sample 0, as the closed loop starts a run: X[i] the
+    initial state (in; the initial mode's adjustment out), MODE[i] its mode, the held
+    voltage UA[i] and the loop state LS[i] zero, Y[i] / YM[i] the true / measured signals."""
+    for r in range(ROWS.shape[0]):
+        i = ROWS[r]
+        plant.initial_mode(X[i], P[i], MODE[i])
+        x = plant.load(X[i])
+        contact = MODE[i, 0]
+        slip = MODE[i, 1]
+        UA[i] = 0.0
+        for j in range(LS.shape[1]):
+            LS[i, j] = 0.0
+        C = model.consts(P[i], 0.0)
+        aux = model.link(x, contact, C)
+        sample.sample_measure(x, contact, slip, C, aux, Y[i], YM[i], SP[i], NOISE[i],
+                              np.int64(0), LS[i], T)
+
+
+@njit(cache=True)
+def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTIVE, U, cfg,
+              LOW, HIGH, OBS, REWARD, FLAGS, max_ev):
     """Advance every active arm i over one control period with action U[i].
 
     ``U`` is the action as given, b = cfg[C_ACTION_BOUND] its bound (1, or u_sat for
     volts): |U[i]| ≤ b·(1 + cfg[C_ACTION_TOL]) is clipped to [−b, b] and scaled by
-    cfg[C_ACTION_SCALE] (u_sat, or 1 for volts); anything else (NaN included) makes the
-    call return i before any arm moves. Returns −1 when every arm stepped.
+    cfg[C_ACTION_SCALE] (u_sat, or 1 for volts) into the controller's voltage u_k; anything
+    else (NaN included) makes the call return i before any arm moves. Returns −1 when
+    every arm stepped.
 
-    Y[i] holds the true signals at the arm's current sample K[i] (in, then out: the next
-    sample's); OBS[i] the observation, float32, clipped into [LOW, HIGH]; REWARD[i] the
-    reward; FLAGS[i] the END_* bits.
+    Arm i's state: X[i], MODE[i] (contact, slip), UA[i] the applied voltage held over the
+    last interval (its constants), LS[i] the loop state (previous measured θm, the delayed
+    command), K[i] its sample; Y[i] / YM[i] hold the true / measured signals at K[i] (in,
+    then out: the next sample's). OBS[i] the observation — the measured signals, t and θd,
+    float32, clipped into [LOW, HIGH]; REWARD[i] the reward (of the true signals);
+    FLAGS[i] the END_* bits.
     """
     bound = cfg[C_ACTION_BOUND]
     limit = bound * (1.0 + cfg[C_ACTION_TOL])
@@ -64,52 +97,55 @@ def step_arms(P, X, MODE, Y, K, LASTC, NSUB, MA, MC, ACTIVE, U, cfg, LOW, HIGH, 
             return i
     T = cfg[C_T]
     n_ticks = int(cfg[C_NTICKS])
+    div_angle = cfg[C_DIV_ANGLE]
     ev_t = np.zeros(max_ev + 2)
     ev_code = np.zeros(max_ev + 2, dtype=np.int64)
     ev_x = np.zeros(0)
     n_ev = np.zeros(2, dtype=np.int64)
+    no_log = np.zeros((NSIG, 0))
     no_internals = np.zeros(0)
-    y = np.zeros(NY)
     for i in range(P.shape[0]):
         if not ACTIVE[i]:
             continue
         p = P[i]
         k = K[i]
-        t0 = k * T
-        u = min(max(U[i], -bound), bound) * cfg[C_ACTION_SCALE]
-        usat = p[P_USAT]  # the kernel's saturation (tick_saturate)
-        ua = min(max(u, -usat), usat)
-        for j in range(NY):
-            y[j] = Y[i, j]
-        metrics_tick(MA[i], MC[i], k, t0, T, y, u, ua, no_internals)
-        x = adv.load(X[i])
+        y = Y[i]
+        u_new = min(max(U[i], -bound), bound) * cfg[C_ACTION_SCALE]
+        x = plant.load(X[i])
         contact = MODE[i, 0]
         slip = MODE[i, 1]
-        C = adv.model.consts(p, ua)
-        slip = adv.model.input_jump(x, contact, slip, C, adv.model.link(x, contact, C))
+        C = model.consts(p, UA[i])  # the constants the state was reached with
+        aux = model.link(x, contact, C)
         n_ev[0] = 0
         n_ev[1] = 0
-        x, contact, slip, aux, rc = adv.advance_c(x, contact, slip, C, t0, T, NSUB[i], ev_t,
-                                                  ev_code, ev_x, n_ev, max_ev)
-        metrics_events(MA[i], ev_t, ev_code, 0, n_ev[0])
-        for j in range(len(x)):
-            X[i, j] = x[j]
-        MODE[i, 0] = contact
-        MODE[i, 1] = slip
-        adv.model.measure(x, contact, slip, C, aux, y)
-        k += 1
-        K[i] = k
+        code, rc, u, ua, x, contact, slip, C, aux = sample.sample_hold(
+            k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, SP[i], LS[i], div_angle,
+            no_log, no_internals, MC[i], MA[i], NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
+        flags = 0
+        if code == TICK_CONTINUE:
+            for j in range(len(x)):
+                X[i, j] = x[j]
+            MODE[i, 0] = contact
+            MODE[i, 1] = slip
+            UA[i] = ua
+            k += 1
+            K[i] = k
+            sample.sample_measure(x, contact, slip, C, aux, y, YM[i], SP[i], NOISE[i], k,
+                                  LS[i], T)
+            if is_diverged(x, y, u_new, div_angle, T):
+                flags |= END_DIVERGED
+        else:
+            flags |= END_DIVERGED  # the sample itself is past the bounds (tick_apply)
         t = k * T
         thd = trajectory(MC[i, M_TRAJ:], t)[0]
-        flags = 0
+        ym = YM[i]
         finite = True
         for j in range(NY):
-            Y[i, j] = y[j]
-            finite = finite and math.isfinite(y[j])
+            finite = finite and math.isfinite(y[j]) and math.isfinite(ym[j])
         obs = OBS[i]
         out = False
         for j in range(NY + 2):
-            v = y[j] if j < NY else (t if j == NY else thd)
+            v = ym[j] if j < NY else (t if j == NY else thd)
             if not (v >= LOW[j]):
                 out = True
                 v = LOW[j] if v < LOW[j] else 0.0  # NaN → 0
@@ -127,8 +163,8 @@ def step_arms(P, X, MODE, Y, K, LASTC, NSUB, MA, MC, ACTIVE, U, cfg, LOW, HIGH, 
             LASTC[i] = t
         elif not math.isnan(LASTC[i]) and t - LASTC[i] > cfg[C_MAX_LOSS]:
             flags |= END_CONTACT_LOST
-        # reward, per second of the period (flexarm.envs.task): tracking in degrees before
-        # the first contact, force in units of F_d after it
+        # reward, per second of the period (flexarm.envs.task), of the true signals:
+        # tracking in degrees before the first contact, force in units of F_d after it
         if math.isnan(MA[i, A_TCONTACT]):
             e = (thd - y[Y_THT]) * _RAD2DEG
             rate = cfg[C_W_TRACK] * e * e
@@ -143,8 +179,12 @@ def step_arms(P, X, MODE, Y, K, LASTC, NSUB, MA, MC, ACTIVE, U, cfg, LOW, HIGH, 
             r -= cfg[C_TERM_COST] * (n_ticks - k) * T
         elif k >= n_ticks:
             flags = END_TRUNCATED
-            # the engine's last sample (t_f), its voltage the held one
-            metrics_tick(MA[i], MC[i], k, t, T, y, u, ua, no_internals)
+            # the engine's last sample (t_f) into the metrics, its voltage the held one
+            last = tick_apply(k, n_ticks, T, u_new, x, y, p, SP[i], LS[i], div_angle, no_log,
+                              no_internals, MC[i], MA[i])[0]
+            if last == TICK_DIVERGED:  # pragma: no cover - is_diverged above said so
+                flags = END_DIVERGED
         REWARD[i] = r
         FLAGS[i] = flags
     return -1
+

@@ -2,10 +2,16 @@
 
 One step is one control period T (the scenario's sample time unless ``control_period``
 says): the action, a voltage, is held over it (zero-order hold, the engine's convention)
-while the plant — the same compiled lumped model, located events and metrics as
-:func:`flexarm.simulate` — advances. The observation is float32: the measurement vector
-(``flexarm.plant.layout.MEASUREMENTS``, true signals), the time and θd(t)
-(:data:`flexarm.envs.task.OBS_NAMES`), bounded by the plant's physical range. The task —
+while the plant advances through the engine's own per-sample code
+(:mod:`flexarm.sim._sample`, the code :func:`flexarm.simulate`'s compiled loop runs around
+its controller): the scenario's link model (lumped, beam or any registered), its located
+events, the computation delay and saturation, the metrics, and the scenario's sensor model.
+The observation is float32: the measurement vector as the sensors give it
+(``flexarm.plant.layout.MEASUREMENTS``: encoder quantisation, differenced rate, Γ_l offset
+and seeded noise as ``[sensors]`` says; the true signals with ideal sensors), the time and
+θd(t) (:data:`flexarm.envs.task.OBS_NAMES`), bounded by the plant's physical range. An
+environment driven by a controller's voltages reproduces :func:`flexarm.simulate`'s run
+of the scenario bit for bit (tests/test_envs_simulate.py). The task —
 action form, reward, endings, range — is :mod:`flexarm.envs.task`'s; the randomisation
 :mod:`flexarm.envs.randomization`'s.
 
@@ -96,8 +102,17 @@ class FlexarmEnv(gym.Env):
 
     @property
     def measurement(self) -> np.ndarray:
-        """The true signals at the current sample in float64 (layout ``Y_*``): the
-        observation's first entries before their float32 rounding."""
+        """The measured signals at the current sample in float64 (layout ``Y_*``): what the
+        scenario's sensors give (``[sensors]``: encoder, differenced rate, Γ_l offset and
+        noise; the true signals with ideal sensors) — what a controller of
+        :func:`flexarm.simulate` sees, and the observation's first entries before their
+        float32 rounding and clipping."""
+        return self.arms.YM[0].copy()
+
+    @property
+    def true_signals(self) -> np.ndarray:
+        """The plant's true signals at the current sample in float64 (layout ``Y_*``): what
+        :func:`flexarm.simulate` logs, and what the reward and the endings read."""
         return self.arms.Y[0].copy()
 
     def reset(self, *, seed=None, options=None):

@@ -12,10 +12,11 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..plant.layout import NY
-from ..plant.model import initial_state, plant_vector
-from ..sim import _advance as adv
+from ..plant.model import initial_state, model_of, plant_vector, state_size
+from ..sim._codegen import sampled_module
+from ..sim._kernel import NLS
 from ..sim._online_metrics import A_TCONTACT, NMA, metrics_from_accumulator, metrics_reset
-from ..sim.engine import choose_substeps, metric_config
+from ..sim.engine import choose_substeps, metric_config, sensor_vectors
 from . import _step
 from .randomization import check_ranges, draw_plant, reference_vector
 from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, Task, observation_bounds
@@ -23,23 +24,22 @@ from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, Task, observation_bounds
 
 def resolve(scenario, overrides=None):
     """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario (with
-    ``overrides`` as ``--set``), checked for what an environment can run."""
+    ``overrides`` as ``--set``), checked for what an environment can run: any link model,
+    any sensors, and F_d > 0 (the reward's unit)."""
     from ..jobs import scenario_of
 
     s = scenario_of(scenario, overrides)
-    if s.plant.link_model != "lumped":
-        raise ParameterError(f"scenario {s.name!r}: plant.link_model = "
-                             f"{s.plant.link_model!r}: the environments step the lumped "
-                             "model only (valid: 'lumped')")
-    if not s.sensors.ideal:
-        raise ParameterError(f"scenario {s.name!r}: sensors = {s.sensors!r}: the "
-                             "environments observe the true signals (valid: ideal sensors, "
-                             "the default)")
     f_d = float(getattr(s.controller, "desired_force", 0.0) or 0.0)
     if not f_d > 0.0:
         raise ParameterError(f"scenario {s.name!r}: controller.desired_force = {f_d!r}: the "
                              "reward measures the force in units of F_d (valid range F_d > 0)")
     return s
+
+
+def step_kernel(p: np.ndarray):
+    """The compiled step of the environments (:mod:`flexarm.envs._step`) for plant vector
+    ``p``'s link model: the instance over that model's one-sample code."""
+    return sampled_module(_step, model_of(p), state_size(p))
 
 
 class Arms:
@@ -80,14 +80,26 @@ class Arms:
         cfg[_step.C_MAX_LOSS] = math.inf if task.max_contact_loss is None \
             else task.max_contact_loss
         cfg[_step.C_DIVERGENCE] = 1.0 if task.terminate_on_divergence else 0.0
+        cfg[_step.C_DIV_ANGLE] = self.settings.divergence_angle
         self.cfg = cfg
         self.max_ev = int(self.settings.max_events_per_tick)
+        p0 = plant_vector(s.plant)
+        self.nx = state_size(p0)
+        self.kernel = step_kernel(p0)
+        # the sensor model and the Γ_l noise of an episode: the scenario's (its seed), as
+        # simulate(scenario) measures (flexarm.sim.engine.sensor_vectors)
+        self.sp, self.noise = sensor_vectors(s.sensors, self.settings.n_ticks)
         # the arms' state (rows filled by reset)
         self.plants = [s.plant] * n
-        self.P = np.zeros((n, plant_vector(s.plant).shape[0]))
-        self.X = np.zeros((n, 6))
+        self.P = np.zeros((n, p0.shape[0]))
+        self.X = np.zeros((n, self.nx))
         self.MODE = np.zeros((n, 2), dtype=np.int64)
+        self.UA = np.zeros(n)
+        self.LS = np.zeros((n, NLS))
         self.Y = np.zeros((n, NY))
+        self.YM = np.zeros((n, NY))
+        self.SP = np.tile(self.sp, (n, 1))
+        self.NOISE = np.tile(self.noise, (n, 1))
         self.K = np.zeros(n, dtype=np.int64)
         self.LASTC = np.full(n, np.nan)
         self.NSUB = np.ones(n, dtype=np.int64)
@@ -118,32 +130,38 @@ class Arms:
             ranges = {**ranges, **check_ranges(dict(options), s, self.settings.duration,
                                                "reset option")}
         windows = (s.metrics.t_c, s.metrics.t_p)
-        y = np.zeros(NY)
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
         for i in rows:
             plant = draw_plant(s.plant, ranges, rng)
             p = plant_vector(plant)
+            if state_size(p) != self.nx:
+                raise ParameterError(f"the drawn plant has {state_size(p)} state slots, the "
+                                     f"scenario's {self.nx}: a randomisation may not change "
+                                     "the link model's state size")
             self.plants[i] = plant
             self.P[i] = p
             self.X[i] = initial_state(p, s.initial)
-            adv.initial_mode(self.X[i], p, self.MODE[i])
             self.NSUB[i] = choose_substeps(p, self.settings)
             self.MC[i] = metric_config(plant, p, s.controller, (), self.settings, windows)
             metrics_reset(self.MA[i])
-            adv.outputs(self.X[i], self.MODE[i], p, y)
-            self.Y[i] = y
             self.K[i] = 0
             self.LASTC[i] = np.nan
             self.FLAGS[i] = 0
-            self.OBS[i, :NY] = np.clip(y, self.obs_low[:NY], self.obs_high[:NY])
+        self.kernel.reset_arms(rows, self.P, self.X, self.MODE, self.UA, self.LS, self.Y,
+                               self.YM, self.SP, self.NOISE, self.settings.sample_time)
+        for i in rows:
+            self.OBS[i, :NY] = np.clip(self.YM[i], self.obs_low[:NY], self.obs_high[:NY])
             self.OBS[i, NY] = 0.0
             self.OBS[i, OBS_THETA_D] = _theta_d(self.traj, 0.0)
 
     def step(self, action, active) -> None:
         """One control period of the ``active`` arms with ``action`` (float64, shape (n,));
         a ParameterError names an action outside the action space."""
-        bad = _step.step_arms(self.P, self.X, self.MODE, self.Y, self.K, self.LASTC, self.NSUB,
-                              self.MA, self.MC, active, action, self.cfg, self.obs_low,
-                              self.obs_high, self.OBS, self.REWARD, self.FLAGS, self.max_ev)
+        bad = self.kernel.step_arms(self.P, self.X, self.MODE, self.UA, self.LS, self.Y,
+                                    self.YM, self.K, self.LASTC, self.NSUB, self.SP,
+                                    self.NOISE, self.MA, self.MC, active, action, self.cfg,
+                                    self.obs_low, self.obs_high, self.OBS, self.REWARD,
+                                    self.FLAGS, self.max_ev)
         if bad >= 0:
             scale = self.action_bound
             unit = "" if self.task.action == "normalized" else " V"

@@ -1,6 +1,7 @@
 """Instances of the loop templates for a link model and a compiled controller.
 
 :mod:`flexarm.sim._advance` (the integrator over a link model's hooks),
+:mod:`flexarm.sim._sample` (one sample of the closed loop over an advance),
 :mod:`flexarm.sim._loop` (the closed loop and its batches over an advance and a controller
 step) and :mod:`flexarm.sim._lockstep` (the same batch in blocks of lanes) are each written
 once, as ordinary modules bound to the lumped model and the hold controller. For another
@@ -32,6 +33,7 @@ from .._jit import claim_module_caches, generated_dir
 from . import _advance as _advance_template
 from . import _lockstep as _lockstep_template
 from . import _loop as _loop_template
+from . import _sample as _sample_template
 
 _BEGIN = "# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---"
 _END = "# --- end of hooks ---"
@@ -111,6 +113,43 @@ def advance_module(model: ModuleType, nx: int) -> ModuleType:
     return mod
 
 
+def sample_module(model: ModuleType, nx: int) -> ModuleType:
+    """The :mod:`flexarm.sim._sample` instance (one sample of the closed loop) for link-model
+    module ``model`` with an ``nx``-slot state."""
+    key = ("sample", model.__name__, nx)
+    if key in _INSTANCES:
+        return _INSTANCES[key]
+    adv = advance_module(model, nx)
+    if adv is _advance_template:
+        mod = _sample_template
+    else:
+        mod = _instantiate(_sample_template, f"import {adv.__name__} as plant\n",
+                           [_source_of(model)],
+                           f"sample_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+    _INSTANCES[key] = mod
+    return mod
+
+
+def sampled_module(template: ModuleType, model: ModuleType, nx: int) -> ModuleType:
+    """The instance of ``template`` — a module whose block of hook imports is the one line
+    ``from flexarm.sim import _sample as sample`` (e.g. :mod:`flexarm.envs._step`) — bound
+    to the :func:`sample_module` of link model ``model`` (``nx`` slots): the template itself
+    for the lumped model."""
+    key = ("sampled", template.__name__, model.__name__, nx)
+    if key in _INSTANCES:
+        return _INSTANCES[key]
+    smp = sample_module(model, nx)
+    if smp is _sample_template:
+        mod = template
+    else:
+        stem = template.__name__.rsplit(".", 1)[-1].lstrip("_")
+        mod = _instantiate(template, f"import {smp.__name__} as sample\n",
+                           [_source_of(model), _source_of(template)],
+                           f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+    _INSTANCES[key] = mod
+    return mod
+
+
 def step_reference(step) -> tuple[str, str]:
     """(module, name) under which the compiled step function ``step`` can be imported."""
     py_func = getattr(step, "py_func", None)
@@ -125,10 +164,12 @@ def step_reference(step) -> tuple[str, str]:
 
 
 def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: int,
-                       step, sizes: tuple[int, ...] | None = None) -> ModuleType:
+                       step, sizes: tuple[int, ...] | None = None,
+                       with_sample: bool = False) -> ModuleType:
     """The instance of a template bound to a plant advance and a controller step (the
     closed loop, the lockstep batch; ``sizes``: the lockstep's vector lengths, its
-    ``SIZES``): the template itself for its own pair."""
+    ``SIZES``; ``with_sample``: the template also imports the model's one-sample module as
+    ``sample``): the template itself for its own pair."""
     module, name = step_reference(step)
     sizes = None if sizes is None else tuple(int(v) for v in sizes)
     key = (stem, model.__name__, nx, module, name, sizes)
@@ -140,8 +181,10 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
             sizes is None or sizes == template.SIZES):
         mod = template
     else:
-        hooks = (f"import {adv.__name__} as plant\n"
-                 f"from {module} import {name} as controller_step\n")
+        hooks = f"import {adv.__name__} as plant\n"
+        if with_sample:
+            hooks += f"import {sample_module(model, nx).__name__} as sample\n"
+        hooks += f"from {module} import {name} as controller_step\n"
         if sizes is not None:
             hooks += f"\nSIZES = {sizes!r}\n"
         mod = _instantiate(template, hooks,
@@ -154,7 +197,7 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
 def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
     """The :mod:`flexarm.sim._loop` instance for link model ``model`` (``nx`` slots) and the
     compiled controller step ``step(k, t, y, cp, cs, out) -> u``."""
-    return _controlled_module(_loop_template, "loop", model, nx, step)
+    return _controlled_module(_loop_template, "loop", model, nx, step, with_sample=True)
 
 
 def lockstep_module(model: ModuleType, nx: int, step, sizes: tuple[int, int, int, int]

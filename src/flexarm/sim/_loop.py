@@ -1,6 +1,7 @@
 """The compiled closed loop and its batches, over a plant's advance and a controller's step.
 
-Written once. This module, as it stands, is the instance for the lumped model with the
+Written once, a thin driver over one sample's code (:mod:`flexarm.sim._sample`, shared with
+the environments). This module, as it stands, is the instance for the lumped model with the
 hold controller; :mod:`flexarm.sim._codegen` writes the instance for any (link model,
 compiled controller) pair by replacing the block of hook imports below, so the kernel is
 specialised at compile time — the controller's step and the model's hooks inlined, no
@@ -16,10 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit, prange
-from ..plant.layout import EV_BREAKAWAY, MODE_CONTACT, MODE_SLIP, NY, Y_THM
+from ..plant.layout import MODE_CONTACT, MODE_SLIP, NY
 from ._kernel import (
     LS_LOG_EVERY,
-    LS_THM_PREV,
     NLS,
     NSIG,
     STATUS_COMPLETED,
@@ -28,13 +28,12 @@ from ._kernel import (
     TICK_DIVERGED,
     TICK_LAST,
     finish,
-    sense,
-    tick_apply,
 )
-from ._online_metrics import metrics_events, metrics_reset
+from ._online_metrics import metrics_reset
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
 from . import _advance as plant
+from . import _sample as sample
 from ..control.basic import hold_step as controller_step
 # --- end of hooks ---
 
@@ -76,9 +75,7 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
     last = n_ticks
     metrics_reset(ma)
     for k in range(n_ticks + 1):
-        model.measure(x, contact, slip, C, aux, y)
-        sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
-        ls[LS_THM_PREV] = ym[Y_THM]
+        sample.sample_measure(x, contact, slip, C, aux, y, ym, sp, gl_noise, k, ls, T)
         if logging:
             for j in range(n_int):
                 row[j] = 0.0
@@ -86,23 +83,15 @@ def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise
         if logging and k % log_every == 0:
             for j in range(n_int):
                 internals[j, k // log_every] = row[j]
-        code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row,
-                                 mc, ma)
+        code, rc, u, ua, x, contact, slip, C, aux = sample.sample_hold(
+            k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, sig, row,
+            mc, ma, nsub, ev_t, ev_code, ev_x, n_ev, max_ev)
         if code == TICK_DIVERGED:
             status = STATUS_DIVERGED
             last = k - 1
             break
         if code == TICK_LAST:
             break
-        n0 = n_ev[0]
-        C = model.consts(p, ua)
-        new_slip = model.input_jump(x, contact, slip, C, aux)
-        if new_slip != slip:
-            slip = new_slip
-            plant.record_event(k * T, np.int64(EV_BREAKAWAY), x, ev_t, ev_code, ev_x, n_ev)
-        x, contact, slip, aux, rc = plant.advance_c(x, contact, slip, C, k * T, T, nsub, ev_t,
-                                                    ev_code, ev_x, n_ev, max_ev)
-        metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
         if not keep_events:
             n_ev[0] = 0
         if rc:

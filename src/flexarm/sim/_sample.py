@@ -1,0 +1,79 @@
+"""One sample of the closed loop over a link model's advance: the code every stepping loop
+runs around its controller.
+
+A sample k has two halves with the controller between them:
+
+:func:`sample_measure`
+    the plant's true signals y at t_k and what the sensors give of them, ym (encoder
+    quantisation, differenced rate, Γ_l offset and noise: :func:`flexarm.sim._kernel.sense`).
+:func:`sample_hold`
+    the controller's voltage u_k held over [t_k, t_{k+1}): delay, saturation, the divergence
+    test, the log and the metrics (:func:`flexarm.sim._kernel.tick_apply`), a stuck motor's
+    break-away at the sample, the located-event advance over the interval and its events
+    into the metrics.
+
+The compiled closed loop (:func:`flexarm.sim._loop.closed_loop`) and the environments'
+step (:mod:`flexarm.envs._step`) are both thin drivers over these two functions, so an
+environment driven by a controller's voltages gives the run :func:`flexarm.simulate`
+gives, bit for bit.
+
+Written once for every link model. This module, as it stands, is the instance for the
+lumped model; :mod:`flexarm.sim._codegen` (:func:`~flexarm.sim._codegen.sample_module`)
+writes the instance for any other model by replacing the block of hook imports below.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import njit
+from ..plant.layout import EV_BREAKAWAY, Y_THM
+from ._kernel import LS_THM_PREV, TICK_CONTINUE, sense, tick_apply
+from ._online_metrics import metrics_events
+
+# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+from . import _advance as plant
+# --- end of hooks ---
+
+model = plant.model
+
+
+@njit(cache=True, inline="always")
+def sample_measure(x, contact, slip, C, aux, y, ym, sp, gl_noise, k, ls, T):
+    """Sample k, first half: the true signals of state ``x`` (mode ``contact``, ``slip``;
+    ``C``, ``aux`` the interval constants and link outputs it was reached with) into ``y``,
+    the measured ones into ``ym``; the measured θm kept in ``ls`` for the next difference."""
+    model.measure(x, contact, slip, C, aux, y)
+    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
+    ls[LS_THM_PREV] = ym[Y_THM]
+
+
+@njit(cache=True, inline="always")
+def sample_hold(k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, sig,
+                row, mc, ma, nsub, ev_t, ev_code, ev_x, n_ev, max_ev):
+    """Sample k, second half: the controller's ``u_new`` through
+    :func:`~flexarm.sim._kernel.tick_apply` (``y`` the true signals of sample k), then —
+    unless that says the run ends here — the break-away test with the new input and the
+    advance over [k·T, (k + 1)·T] with ``nsub`` RK4 sub-steps, its events appended to
+    ev_t/ev_code/ev_x at n_ev[0] and folded into the metrics ``ma``.
+
+    Returns (code, rc, u, ua, x, contact, slip, C, aux): the tick's code (TICK_CONTINUE,
+    TICK_DIVERGED or TICK_LAST: then the state, mode and C come back unchanged), the
+    advance's rc (1: more than ``max_ev`` events in the interval), the command and the
+    applied voltage, and the state at t_{k+1} with its mode, interval constants and link
+    outputs.
+    """
+    code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc,
+                             ma)
+    if code != TICK_CONTINUE:
+        return code, 0, u, ua, x, contact, slip, C, aux
+    n0 = n_ev[0]
+    C = model.consts(p, ua)
+    new_slip = model.input_jump(x, contact, slip, C, aux)
+    if new_slip != slip:
+        slip = new_slip
+        plant.record_event(k * T, np.int64(EV_BREAKAWAY), x, ev_t, ev_code, ev_x, n_ev)
+    x, contact, slip, aux, rc = plant.advance_c(x, contact, slip, C, k * T, T, nsub, ev_t,
+                                                ev_code, ev_x, n_ev, max_ev)
+    metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
+    return code, rc, u, ua, x, contact, slip, C, aux
