@@ -161,3 +161,55 @@ def _state_size(s) -> int:
     from flexarm.plant.model import plant_vector, state_size
 
     return state_size(plant_vector(s.plant))
+
+
+# ------------------------------------------------------------------ the scenario's own ranges
+def test_scenario_key_paths_draw_as_flexarm_mc_parses_them():
+    from flexarm.studies.montecarlo import parse_distribution
+
+    s = load_scenario("paper-08")
+    spec = {"plant.link.tip_mass": "rel(10%)", "initial.motor_angle_deg": "uniform(-2, -1)"}
+    env = FlexarmEnv(s, episode_length=0.05, randomize=spec)
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)  # gymnasium's seeding: the same generator
+    mass = parse_distribution("plant.link.tip_mass=rel(10%)").draw(rng, s.plant.link.tip_mass)
+    angle = parse_distribution("initial.motor_angle_deg=uniform(-2, -1)").draw(rng, 0.0)
+    assert env.plant.link.tip_mass == mass != s.plant.link.tip_mass
+    assert env.arms.X[0, 0] == pytest.approx(np.radians(angle), rel=1e-12)
+    assert env.plant.link.stiffness == s.plant.link.stiffness
+    # one episode's option, key by key, beside the named ranges
+    env.reset(options={"plant.link.tip_mass": "uniform(0.5, 0.5000001)",
+                       "contact_ratio": (0.75, 0.75)})
+    assert 0.5 <= env.plant.link.tip_mass < 0.5000001
+    assert env.plant.environment.contact_ratio == 0.75
+    env.reset()
+    assert abs(env.plant.link.tip_mass / s.plant.link.tip_mass - 1.0) <= 0.1
+
+
+@pytest.mark.parametrize("spec, msg", [
+    ({"plant.link.tip_mass": (0.1, 0.2)}, r"\['plant.link.tip_mass'\] = \(0.1, 0.2\): .*--dist"),
+    ({"plant.link.tip_mas": "rel(5%)"}, r"unknown key 'tip_mas'"),
+    ({"plant.link.tip_mass": "relx(5%)"}, r"expected key.path=uniform"),
+    ({"plant.link.tip_mass": "uniform(-2, -1)"}, r"randomisation draw.*tip_mass"),
+    ({"sim.duration": "rel(5%)"}, r"keys \['sim.duration'\]: valid keys"),
+])
+def test_bad_distributions_are_refused_naming_key_and_value(spec, msg):
+    from flexarm.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=msg):
+        FlexarmEnv("paper-08", episode_length=0.05, randomize=spec).reset(seed=0)
+
+
+def test_sensor_noise_per_episode_or_the_scenarios():
+    s = _scenario("lumped")
+    same = FlexarmEnv(s, episode_length=0.01)
+    fresh = FlexarmEnv(s, episode_length=0.01, sensor_noise="episode")
+    g = []
+    for env in (same, fresh):
+        env.reset(seed=1)
+        first = env.arms.NOISE[0].copy()
+        env.reset()
+        g.append((first, env.arms.NOISE[0].copy()))
+    np.testing.assert_array_equal(g[0][0], g[0][1])  # the scenario's seed, each episode
+    assert not np.array_equal(g[1][0], g[1][1]) and not np.array_equal(g[1][0], g[0][0])
+    assert np.std(g[1][1]) == pytest.approx(s.sensors.torque_noise_std, rel=0.5)

@@ -15,10 +15,22 @@ from ..plant.layout import NY
 from ..plant.model import initial_state, model_of, plant_vector, state_size
 from ..sim._codegen import sampled_module
 from ..sim._kernel import NLS
-from ..sim._online_metrics import A_TCONTACT, NMA, metrics_from_accumulator, metrics_reset
+from ..sim._online_metrics import (
+    A_TCONTACT,
+    M_TRAJ,
+    NMA,
+    metrics_from_accumulator,
+    metrics_reset,
+)
 from ..sim.engine import choose_substeps, metric_config, sensor_vectors
 from . import _step
-from .randomization import check_ranges, draw_plant, reference_vector
+from .randomization import (
+    ScenarioDraws,
+    check_distributions,
+    check_ranges,
+    draw_plant,
+    reference_vector,
+)
 from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, Task, observation_bounds
 
 
@@ -57,6 +69,7 @@ class Arms:
             raise ParameterError(f"control_period = {T!r}, episode_length = {t_f!r}: {exc}"
                                  ) from None
         self.ranges = check_ranges(ranges, s, t_f, "randomize")
+        self.draws = ScenarioDraws(s, check_distributions(ranges, s, "randomize"))
         self.F_d = float(s.controller.desired_force)
         self.traj = reference_vector(s)
         self.u_sat = float(s.plant.motor.saturation_voltage)
@@ -123,26 +136,40 @@ class Arms:
 
     def reset(self, rng: np.random.Generator, rows, options=None) -> None:
         """Draw and reset the arms at indices ``rows`` (in order); ``options`` overrides
-        the ranges of this episode, key by key."""
+        the ranges of this episode, key by key (:mod:`flexarm.envs.randomization`)."""
         s = self.scenario
-        ranges = self.ranges
+        ranges, draws = self.ranges, self.draws
         if options:
-            ranges = {**ranges, **check_ranges(dict(options), s, self.settings.duration,
+            options = dict(options)
+            ranges = {**ranges, **check_ranges(options, s, self.settings.duration,
                                                "reset option")}
+            extra = check_distributions(options, s, "reset option")
+            if extra:
+                draws = ScenarioDraws(s, {**draws.dists, **extra})
         windows = (s.metrics.t_c, s.metrics.t_p)
+        n_ticks = self.settings.n_ticks
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
         for i in rows:
-            plant = draw_plant(s.plant, ranges, rng)
+            si = draws(rng)  # the scenario's key paths, then the named ranges
+            plant = draw_plant(si.plant, ranges, rng)
             p = plant_vector(plant)
             if state_size(p) != self.nx:
                 raise ParameterError(f"the drawn plant has {state_size(p)} state slots, the "
                                      f"scenario's {self.nx}: a randomisation may not change "
                                      "the link model's state size")
+            sensors = si.sensors
+            if self.task.sensor_noise == "episode" and sensors.torque_noise_std > 0.0:
+                sensors = sensors.replace(seed=int(rng.integers(0, 2**63)))
+            if sensors is s.sensors:
+                sp, noise = self.sp, self.noise
+            else:
+                sp, noise = sensor_vectors(sensors, n_ticks)
+            self._set_sensors(i, sp, noise)
             self.plants[i] = plant
             self.P[i] = p
-            self.X[i] = initial_state(p, s.initial)
+            self.X[i] = initial_state(p, si.initial)
             self.NSUB[i] = choose_substeps(p, self.settings)
-            self.MC[i] = metric_config(plant, p, s.controller, (), self.settings, windows)
+            self.MC[i] = metric_config(plant, p, si.controller, (), self.settings, windows)
             metrics_reset(self.MA[i])
             self.K[i] = 0
             self.LASTC[i] = np.nan
@@ -152,7 +179,16 @@ class Arms:
         for i in rows:
             self.OBS[i, :NY] = np.clip(self.YM[i], self.obs_low[:NY], self.obs_high[:NY])
             self.OBS[i, NY] = 0.0
-            self.OBS[i, OBS_THETA_D] = _theta_d(self.traj, 0.0)
+            self.OBS[i, OBS_THETA_D] = _theta_d(self.MC[i, M_TRAJ:], 0.0)
+
+    def _set_sensors(self, i: int, sp: np.ndarray, noise: np.ndarray) -> None:
+        """Arm i's sensor vector and Γ_l noise sequence (the noise rows widened to a
+        sequence's length the first time an arm has one: zeros add nothing, as none)."""
+        self.SP[i] = sp
+        if noise.size and self.NOISE.shape[1] != noise.size:
+            self.NOISE = np.zeros((self.n, noise.size))
+        if self.NOISE.shape[1]:
+            self.NOISE[i] = noise if noise.size else 0.0
 
     def step(self, action, active) -> None:
         """One control period of the ``active`` arms with ``action`` (float64, shape (n,));

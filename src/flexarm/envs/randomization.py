@@ -1,10 +1,33 @@
-"""Domain randomisation: which plant parameters an environment draws per episode, their
-valid ranges, and the drawing.
+"""Domain randomisation: which parameters an environment draws per episode, their valid
+ranges, and the drawing.
 
-Each key names one parameter and how a drawn number changes it (:data:`PARAMETERS`; add a
-parameter by adding an entry). A range is a ``(low, high)`` pair; every episode draws
-each ranged key uniformly from its range with the environment's seeded generator, in the
-order of :data:`PARAMETERS`, arm after arm.
+Two forms, both in ``randomize={...}`` and in ``reset(options={...})`` (which overrides
+them key by key for one episode):
+
+**Named ranges** (:data:`PARAMETERS`): a key naming one plant parameter and how a drawn
+number changes it, with a ``(low, high)`` pair drawn uniformly (add a parameter by adding
+an entry).
+
+**The scenario's own key paths** (:func:`check_distributions`): any numeric key of the
+scenario under ``plant.``, ``design.``, ``initial.``, ``sensors.`` or ``controller.``, as
+``flexarm run --set`` spells it, with a ``flexarm mc --dist`` specification parsed by the
+very same code (:func:`flexarm.studies.montecarlo.parse_distribution`)::
+
+    {"plant.link.tip_mass": "rel(10%)", "plant.environment.contact_ratio": "uniform(0.6, 0.9)",
+     "initial.motor_angle_deg": "normal(0, 0.5)"}
+
+``rel(p%)`` and ``relnormal(p%)`` are relative to the scenario's own value, so the
+scenario sets the centre of every range; the drawn scenario is built as a Monte Carlo
+sample is (:class:`flexarm.io.perturber.Perturber`: a ``plant.`` key changes the true
+plant, the controller keeps its model), and a draw the scenario refuses (a negative mass
+of a wide normal) is a :class:`~flexarm.errors.ParameterError` naming the key and the
+value. Which parts of the drawn scenario an episode takes: the plant, the initial state,
+the sensors and the controller's F_d and θd; the sample time and the length stay the
+environment's.
+
+Every episode draws, with the environment's seeded generator, arm after arm: the key paths
+in the order given, then the named ranges in the order of :data:`PARAMETERS` (applied to
+the drawn plant).
 """
 
 from __future__ import annotations
@@ -17,7 +40,10 @@ import numpy as np
 
 from ..control.trajectory import trajectory
 from ..errors import ParameterError
+from ..io.perturber import Perturber
 from ..plant.lumped import free_shape_angle
+from ..studies.montecarlo import Distribution, parse_distribution
+from ..studies.sweep import base_value, format_value
 
 
 @dataclass(frozen=True)
@@ -104,10 +130,12 @@ def check_ranges(ranges, scenario, t_f: float, source: str) -> dict[str, tuple[f
     if not isinstance(ranges, dict):
         raise ParameterError(f"{source} = {ranges!r}: give a dict of (low, high) ranges; valid "
                              f"keys are {list(PARAMETERS)}")
-    bad = sorted(set(ranges) - set(PARAMETERS))
+    bad = sorted(k for k in set(ranges) - set(PARAMETERS) if not _is_path(k))
     if bad:
         raise ParameterError(f"{source} keys {bad}: valid keys are {list(PARAMETERS)}, each "
-                             "a (low, high) range")
+                             "a (low, high) range, or a scenario key path "
+                             f"({', '.join(p + '.…' for p in DIST_SECTIONS)}) with a --dist "
+                             "specification")
     out = {}
     for key in PARAMETERS:
         if key not in ranges:
@@ -128,6 +156,57 @@ def check_ranges(ranges, scenario, t_f: float, source: str) -> dict[str, tuple[f
             raise ParameterError(f"{source}[{key!r}] = {value!r}: {rule}")
         out[key] = (lo, hi)
     return out
+
+
+#: the sections of a scenario whose numeric keys a distribution may draw
+DIST_SECTIONS = ("plant", "design", "initial", "sensors", "controller")
+
+
+def _is_path(key) -> bool:
+    return isinstance(key, str) and key.split(".", 1)[0] in DIST_SECTIONS and "." in key
+
+
+def check_distributions(ranges, scenario, source: str) -> dict[str, Distribution]:
+    """The scenario key paths of ``ranges`` (module docstring) as ``{key: Distribution}``,
+    in the order given, each checked: a ``--dist`` specification (``uniform(a, b)``,
+    ``normal(mean, std)``, ``rel(p%)``, ``relnormal(p%)``) of a numeric key the scenario
+    has; else a ParameterError naming the key, the value and what is valid."""
+    out: dict[str, Distribution] = {}
+    for key, value in (ranges or {}).items():
+        if not _is_path(key):
+            continue
+        if not isinstance(value, str):
+            raise ParameterError(f"{source}[{key!r}] = {value!r}: a scenario key path takes a "
+                                 "--dist specification: 'uniform(a, b)', 'normal(mean, std)', "
+                                 "'rel(p%)' or 'relnormal(p%)'")
+        dist = parse_distribution(f"{key}={value}")
+        base = base_value(scenario, key)
+        if isinstance(base, bool) or not isinstance(base, (int, float)):
+            raise ParameterError(f"{source}[{key!r}] = {value!r}: the scenario's value "
+                                 f"{base!r} is not a number (valid: a numeric key)")
+        out[key] = dist
+    return out
+
+
+class ScenarioDraws:
+    """Draws of scenario key paths: ``draws(rng)`` is the scenario with every distribution
+    drawn once (the base scenario itself when there are none)."""
+
+    def __init__(self, scenario, dists: dict[str, Distribution]):
+        self.scenario = scenario
+        self.dists = dists
+        self.bases = {key: base_value(scenario, key) for key in dists}
+        self._perturb = Perturber(scenario) if dists else None
+
+    def __call__(self, rng: np.random.Generator):
+        if not self.dists:
+            return self.scenario
+        overrides = [f"{key}={format_value(d.draw(rng, self.bases[key]))}"
+                     for key, d in self.dists.items()]
+        try:
+            return self._perturb(overrides)
+        except ParameterError as exc:
+            raise ParameterError(f"randomisation draw {overrides}: {exc}") from None
 
 
 def _pair(value):

@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from ..plant.layout import X_S, Y_FE, Y_THC, Y_THM, Y_THT
+from ..plant.layout import Y_FE, Y_THC, Y_THM, Y_THT
+from ..plant.model import model_of
 
 #: the frame's size [inch] and resolution [dpi]: 400 × 400 pixels
 FIGSIZE, DPI = 4.0, 100
@@ -61,7 +62,7 @@ class ArmDrawing:
         ax.set_ylim(-0.45, 0.95)
         ax.set_aspect("equal")
         ax.axis("off")
-        ths = p.environment.surface_angle + arms.X[i, X_S]
+        ths = p.environment.surface_angle + _surface_deflection(arms, i)
         r = np.array([lam - 0.25, 1.1])
         ax.plot(r * math.cos(ths), r * math.sin(ths), color="0.3", lw=4, solid_capstyle="butt")
         ax.plot([0, 1.1 * math.cos(thd)], [0, 1.1 * math.sin(thd)], ls="--", color="tab:green",
@@ -91,3 +92,10 @@ class ArmDrawing:
             import matplotlib.pyplot as plt
 
             plt.close(self.fig)
+
+
+def _surface_deflection(arms, i: int) -> float:
+    """The surface's deflection θs − θe of arm i [rad]: its state slot named "s" (the
+    lumped model's X_S, the beam's last), 0 for a link model without one."""
+    names = model_of(arms.P[i]).state_names(arms.P[i])
+    return float(arms.X[i, names.index("s")]) if "s" in names else 0.0

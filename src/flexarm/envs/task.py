@@ -77,6 +77,11 @@ class Task(Frozen):
     max_contact_loss: float | None = Field(
         None, gt=0, description="terminate when out of contact, after the first, longer "
         "than this (None: never) [s]")
+    sensor_noise: Literal["scenario", "episode"] = Field(
+        "scenario", description="the Γ_l noise of an episode (sensors.torque_noise_std > 0): "
+        "the scenario's seeded sequence (sensors.seed; every episode measures as "
+        "simulate(scenario) does), or a fresh seed per episode from the environment's "
+        "generator (drawn after the parameters)")
     terminate_on_divergence: bool = Field(
         True, description="terminate when an observation leaves its physical range "
         "(non-finite values always terminate)")
