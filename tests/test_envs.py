@@ -240,6 +240,7 @@ def test_leaving_the_physical_range_terminates_as_diverged_and_is_clipped():
         if term:
             break
     assert info["termination"] == ("diverged",) and obs[j] == np.float32(0.01)
+    assert info["message"].startswith("diverged at t = ") and "in mode (free" in info["message"]
     off = FlexarmEnv("paper-08", control_period=0.01, episode_length=1.0,
                      terminate_on_divergence=False)
     off.reset(seed=0)

@@ -214,9 +214,29 @@ class Arms:
         """What an episode's end reports: why it ended and the paper's metrics (eq. 54–55,
         the keys of ``flexarm run --json``) of the samples so far."""
         flags = int(self.FLAGS[i])
-        return {"termination": tuple(name for bit, name in _step.END_NAMES if flags & bit),
+        info = {"termination": tuple(name for bit, name in _step.END_NAMES if flags & bit),
                 "episode_metrics": metrics_from_accumulator(self.MA[i], self.MC[i],
                                                             self.settings.sample_time)}
+        if flags & (_step.END_DIVERGED | _step.END_FAILED):
+            info["message"] = self.failure_message(i)
+        return info
+
+    def failure_message(self, i: int) -> str:
+        """When and in which mode arm i diverged or failed, with its state (as
+        :func:`flexarm.simulate`'s message says it)."""
+        flags = int(self.FLAGS[i])
+        what = "diverged" if flags & _step.END_DIVERGED else (
+            f"failed (more than {self.max_ev} mode switches within one period)")
+        contact, slip = (int(v) for v in self.MODE[i])
+        mode = ("contact" if contact else "free") + ", " + {
+            0: "motor stuck", 1: "motor slipping +", -1: "motor slipping −"}[slip]
+        p = self.P[i]
+        values = ", ".join(f"{n}={v:.6g}" for n, v in zip(
+            model_of(p).state_names(p), self.X[i], strict=False))
+        t = int(self.K[i]) * self.settings.sample_time
+        return (f"{what} at t = {t:.6g} s in mode ({mode}): state {values} (non-finite, an "
+                f"observation outside its range, or |angle| > "
+                f"{self.settings.divergence_angle:g} rad)")
 
 
 def _theta_d(traj, t):
