@@ -110,6 +110,11 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         p = P[i]
         k = K[i]
         y = Y[i]
+        ym = YM[i]
+        sp = SP[i]
+        ls = LS[i]
+        mc = MC[i]
+        ma = MA[i]
         u_new = min(max(U[i], -bound), bound) * cfg[C_ACTION_SCALE]
         x = plant.load(X[i])
         contact = MODE[i, 0]
@@ -119,8 +124,8 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         n_ev[0] = 0
         n_ev[1] = 0
         code, rc, u, ua, x, contact, slip, C, aux = sample.sample_hold(
-            k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, SP[i], LS[i], div_angle,
-            no_log, no_internals, MC[i], MA[i], NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
+            k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, no_log,
+            no_internals, mc, ma, NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
         flags = 0
         if code == TICK_CONTINUE:
             for j in range(len(x)):
@@ -130,18 +135,16 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
             UA[i] = ua
             k += 1
             K[i] = k
-            sample.sample_measure(x, contact, slip, C, aux, y, YM[i], SP[i], NOISE[i], k,
-                                  LS[i], T)
+            sample.sample_measure(x, contact, slip, C, aux, y, ym, sp, NOISE[i], k, ls, T)
             if is_diverged(x, y, u_new, div_angle, T):
                 flags |= END_DIVERGED
         else:
             flags |= END_DIVERGED  # the sample itself is past the bounds (tick_apply)
         t = k * T
-        thd = trajectory(MC[i, M_TRAJ:], t)[0]
-        ym = YM[i]
-        finite = True
+        thd = trajectory(mc[M_TRAJ:], t)[0]
+        finite = True  # (the measured signals are finite when the true ones are)
         for j in range(NY):
-            finite = finite and math.isfinite(y[j]) and math.isfinite(ym[j])
+            finite = finite and math.isfinite(y[j])
         obs = OBS[i]
         out = False
         for j in range(NY + 2):
@@ -165,11 +168,11 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
             flags |= END_CONTACT_LOST
         # reward, per second of the period (flexarm.envs.task), of the true signals:
         # tracking in degrees before the first contact, force in units of F_d after it
-        if math.isnan(MA[i, A_TCONTACT]):
+        if math.isnan(ma[A_TCONTACT]):
             e = (thd - y[Y_THT]) * _RAD2DEG
             rate = cfg[C_W_TRACK] * e * e
         else:
-            f_d = MC[i, M_FD]
+            f_d = mc[M_FD]
             e = (f_d - y[Y_FE]) / f_d
             rate = cfg[C_W_FORCE] * e * e
         if not math.isfinite(rate):
@@ -180,8 +183,8 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         elif k >= n_ticks:
             flags = END_TRUNCATED
             # the engine's last sample (t_f) into the metrics, its voltage the held one
-            last = tick_apply(k, n_ticks, T, u_new, x, y, p, SP[i], LS[i], div_angle, no_log,
-                              no_internals, MC[i], MA[i])[0]
+            last = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, no_log,
+                              no_internals, mc, ma)[0]
             if last == TICK_DIVERGED:  # pragma: no cover - is_diverged above said so
                 flags = END_DIVERGED
         REWARD[i] = r
