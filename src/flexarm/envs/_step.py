@@ -25,7 +25,7 @@ import numpy as np
 from .._jit import njit
 from ..control.trajectory import trajectory
 from ..plant.layout import NY, Y_CONTACT, Y_FE, Y_THT
-from ..sim._kernel import NSIG, TICK_CONTINUE, TICK_DIVERGED, is_diverged, tick_apply
+from ..sim._kernel import NSIG, TICK_CONTINUE, TICK_DIVERGED, is_diverged
 from ..sim._online_metrics import A_TCONTACT, M_FD, M_TRAJ
 
 # --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
@@ -121,13 +121,20 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         slip = MODE[i, 1]
         C = model.consts(p, UA[i])  # the constants the state was reached with
         aux = model.link(x, contact, C)
-        n_ev[0] = 0
-        n_ev[1] = 0
-        code, rc, u, ua, x, contact, slip, C, aux = sample.sample_hold(
-            k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, no_log,
-            no_internals, mc, ma, NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
         flags = 0
-        if code == TICK_CONTINUE:
+        rc = 0
+        last = False  # the episode's last sample: its tick alone (the engine's t_f)
+        while True:  # one sample, and the last one's tick (the same inlined code, once)
+            n_ev[0] = 0
+            n_ev[1] = 0
+            code, rc_k, u, ua, x, contact, slip, C, aux = sample.sample_hold(
+                k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle,
+                no_log, no_internals, mc, ma, NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
+            if code == TICK_DIVERGED:
+                flags |= END_DIVERGED  # the sample is past the bounds (tick_apply)
+            if last or code != TICK_CONTINUE:
+                break
+            rc = rc_k
             for j in range(len(x)):
                 X[i, j] = x[j]
             MODE[i, 0] = contact
@@ -138,8 +145,9 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
             sample.sample_measure(x, contact, slip, C, aux, y, ym, sp, NOISE[i], k, ls, T)
             if is_diverged(x, y, u_new, div_angle, T):
                 flags |= END_DIVERGED
-        else:
-            flags |= END_DIVERGED  # the sample itself is past the bounds (tick_apply)
+            if flags or rc or k < n_ticks:
+                break
+            last = True
         t = k * T
         thd = trajectory(mc[M_TRAJ:], t)[0]
         finite = True  # (the measured signals are finite when the true ones are)
@@ -181,12 +189,8 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         if flags:
             r -= cfg[C_TERM_COST] * (n_ticks - k) * T
         elif k >= n_ticks:
-            flags = END_TRUNCATED
-            # the engine's last sample (t_f) into the metrics, its voltage the held one
-            last = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, no_log,
-                              no_internals, mc, ma)[0]
-            if last == TICK_DIVERGED:  # pragma: no cover - is_diverged above said so
-                flags = END_DIVERGED
+            flags = END_TRUNCATED  # (the last sample's tick, its voltage the held one, is in
+            # the metrics: the loop above)
         REWARD[i] = r
         FLAGS[i] = flags
     return -1
