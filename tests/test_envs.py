@@ -240,6 +240,7 @@ def test_leaving_the_physical_range_terminates_as_diverged_and_is_clipped():
         if term:
             break
     assert info["termination"] == ("diverged",) and obs[j] == np.float32(0.01)
+    assert info["message"].startswith("diverged at t = ") and "in mode (free" in info["message"]
     off = FlexarmEnv("paper-08", control_period=0.01, episode_length=1.0,
                      terminate_on_divergence=False)
     off.reset(seed=0)
@@ -437,8 +438,6 @@ def test_bad_task_and_scenario_are_refused():
         FlexarmEnv("paper-08", force_weight=-1.0)
     with pytest.raises(ParameterError, match="workspace_deg"):
         FlexarmEnv("paper-08", workspace_deg=(10.0, -10.0))
-    with pytest.raises(ParameterError, match="lumped model only"):
-        FlexarmEnv("paper-08", overrides={"plant.link_model": "beam"})
     with pytest.raises(ParameterError, match="num_envs = 0"):
         FlexarmVectorEnv(0)
     with pytest.raises(ParameterError, match="render_mode"):

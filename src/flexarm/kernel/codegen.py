@@ -29,7 +29,7 @@ from types import ModuleType
 from .._atomic import atomic_write
 from .._jit import generated_dir
 
-BEGIN = "# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---"
+BEGIN = "# --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---"
 END = "# --- end of hooks ---"
 _LOCK = threading.Lock()
 #: instances made in this process, by their callers' keys

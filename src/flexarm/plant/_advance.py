@@ -22,7 +22,7 @@ from .._tuples import axpy, into_array, rk4_sum
 from ..kernel.lanes import LANES, float_count, lane_get, lane_put, lane_select
 from .layout import MODE_CONTACT, MODE_SLIP
 
-# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+# --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---
 from . import lumped as model
 
 NX = 6

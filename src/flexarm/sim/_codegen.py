@@ -1,5 +1,6 @@
 """Instances of the loop templates for a link model and a compiled controller.
 
+:mod:`flexarm.sim._sample` (one sample of the closed loop over an advance),
 :mod:`flexarm.sim._loop` (the closed loop and its batches over a plant's advance and a
 controller's step) and :mod:`flexarm.sim._lockstep` (the same batch in blocks of lanes) are
 each written once, as ordinary modules bound to the lumped model's advance
@@ -20,6 +21,44 @@ from ..plant import _advance as _advance_template
 from ..plant.model import advance_module
 from . import _lockstep as _lockstep_template
 from . import _loop as _loop_template
+from . import _sample as _sample_template
+
+def sample_module(model: ModuleType, nx: int) -> ModuleType:
+    """The :mod:`flexarm.sim._sample` instance (one sample of the closed loop) for link-model
+    module ``model`` with an ``nx``-slot state."""
+    key = ("sample", model.__name__, nx)
+    if key in INSTANCES:
+        return INSTANCES[key]
+    adv = advance_module(model, nx)
+    if adv is _advance_template:
+        mod = _sample_template
+    else:
+        mod = instantiate(_sample_template, f"import {adv.__name__} as plant\n",
+                           [source_of(model)],
+                           f"sample_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+    INSTANCES[key] = mod
+    return mod
+
+
+def sampled_module(template: ModuleType, model: ModuleType, nx: int) -> ModuleType:
+    """The instance of ``template`` — a module whose block of hook imports is the one line
+    ``from flexarm.sim import _sample as sample`` (e.g. :mod:`flexarm.envs._step`) — bound
+    to the :func:`sample_module` of link model ``model`` (``nx`` slots): the template itself
+    for the lumped model."""
+    key = ("sampled", template.__name__, model.__name__, nx)
+    if key in INSTANCES:
+        return INSTANCES[key]
+    smp = sample_module(model, nx)
+    if smp is _sample_template:
+        mod = template
+    else:
+        stem = template.__name__.rsplit(".", 1)[-1].lstrip("_")
+        mod = instantiate(template, f"import {smp.__name__} as sample\n",
+                           [source_of(model), source_of(template)],
+                           f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+    INSTANCES[key] = mod
+    return mod
+
 
 def step_reference(step) -> tuple[str, str]:
     """(module, name) under which the compiled step function ``step`` can be imported."""
@@ -35,10 +74,12 @@ def step_reference(step) -> tuple[str, str]:
 
 
 def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: int,
-                       step, sizes: tuple[int, ...] | None = None) -> ModuleType:
+                       step, sizes: tuple[int, ...] | None = None,
+                       with_sample: bool = False) -> ModuleType:
     """The instance of a template bound to a plant advance and a controller step (the
     closed loop, the lockstep batch; ``sizes``: the lockstep's vector lengths, its
-    ``SIZES``): the template itself for its own pair."""
+    ``SIZES``; ``with_sample``: the template also imports the model's one-sample module as
+    ``sample``): the template itself for its own pair."""
     module, name = step_reference(step)
     sizes = None if sizes is None else tuple(int(v) for v in sizes)
     key = (stem, model.__name__, nx, module, name, sizes)
@@ -50,8 +91,10 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
             sizes is None or sizes == template.SIZES):
         mod = template
     else:
-        hooks = (f"import {adv.__name__} as plant\n"
-                 f"from {module} import {name} as controller_step\n")
+        hooks = f"import {adv.__name__} as plant\n"
+        if with_sample:
+            hooks += f"import {sample_module(model, nx).__name__} as sample\n"
+        hooks += f"from {module} import {name} as controller_step\n"
         if sizes is not None:
             hooks += f"\nSIZES = {sizes!r}\n"
         mod = instantiate(template, hooks,
@@ -64,7 +107,7 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
 def loop_module(model: ModuleType, nx: int, step) -> ModuleType:
     """The :mod:`flexarm.sim._loop` instance for link model ``model`` (``nx`` slots) and the
     compiled controller step ``step(k, t, y, cp, cs, out) -> u``."""
-    return _controlled_module(_loop_template, "loop", model, nx, step)
+    return _controlled_module(_loop_template, "loop", model, nx, step, with_sample=True)
 
 
 def lockstep_module(model: ModuleType, nx: int, step, sizes: tuple[int, int, int, int]

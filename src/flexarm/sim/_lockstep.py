@@ -69,7 +69,7 @@ from ..kernel.lanerow import flat_view, lane_row
 from ..kernel.lanes import float_count, float_slots, lane_get, lane_put, lane_select
 from ._online_metrics import NMA, NMC, metrics_events, metrics_reset, metrics_tick
 
-# --- hooks: flexarm.sim._codegen replaces the lines from here to the end marker ---
+# --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---
 from ..plant import _advance as plant
 from ..control.basic import hold_step as controller_step
 
