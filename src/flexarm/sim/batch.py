@@ -12,6 +12,7 @@ in its row, never an exception.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -83,16 +84,35 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
     if kernel == "auto":
         plant0 = plants[0] if isinstance(plants, (list, tuple)) else plants
         ctrl0 = controllers[0] if isinstance(controllers, (list, tuple)) else controllers
-        kernel = choose_kernel(args.arrays[0].shape[0],
+        kernel = choose_kernel(len(args),
                                (settings or SimSettings()).duration, plant0, ctrl0)
     return run_prepared(args, parallel=parallel, threads=threads, kernel=kernel, lanes=lanes)
+
+
+class BatchArrays(NamedTuple):
+    """A batch's inputs as the batch kernels take them, in their order (one row per
+    variant; the scalars are the batch's own)."""
+
+    P: np.ndarray          # plant vectors (n, NP + model tail)
+    X0: np.ndarray         # initial states (n, nx)
+    CP: np.ndarray         # controller parameter vectors (n, ·)
+    CS0: np.ndarray        # controller initial states (n, ·)
+    T: float               # sample time [s]
+    n_ticks: int           # samples per run
+    NSUB: np.ndarray       # RK4 sub-steps per sample, per variant (n,)
+    div_angle: float       # divergence angle [rad] (sim.divergence_angle)
+    max_ev: int            # located events kept per sample (sim.max_events_per_tick)
+    SP: np.ndarray         # sensor parameter vectors (n, ·)
+    NOISE: np.ndarray      # Γ_l noise sequences (n, ·)
+    MC: np.ndarray         # metric configurations (n, NMC)
+    n_int: int             # internals the controller logs (≥ 1)
 
 
 @dataclass(frozen=True)
 class PreparedBatch:
     """The flat kernel arrays of a batch (see :func:`prepare_batch`)."""
 
-    arrays: tuple
+    arrays: BatchArrays
     T: float
     #: which compiled loop runs it: (link-model name, state size, step module, step name) —
     #: names, not modules, so a prepared batch pickles (Dask)
@@ -123,11 +143,11 @@ class PreparedBatch:
     def lane_sizes(self) -> tuple[int, int, int, int]:
         """(plant vector, controller parameters, controller state, internals) lengths: the
         lockstep instance's block layout (:func:`flexarm.sim._codegen.lockstep_module`)."""
-        (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = self.arrays
-        return (P.shape[1], CP.shape[1], CS0.shape[1], int(n_int))
+        a = self.arrays
+        return (a.P.shape[1], a.CP.shape[1], a.CS0.shape[1], int(a.n_int))
 
     def __len__(self) -> int:
-        return self.arrays[0].shape[0]
+        return self.arrays.P.shape[0]
 
 
 KERNELS = ("lockstep", "reference")
@@ -173,7 +193,7 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
     ``kernel`` and ``lanes``: see :func:`simulate_batch`."""
     import numba
 
-    (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = batch.arrays
+    P, X0, T, MC = batch.arrays.P, batch.arrays.X0, batch.arrays.T, batch.arrays.MC
     if kernel == "auto":
         raise ParameterError("run_prepared: kernel = 'auto' is simulate_batch's; give "
                              "'lockstep' or 'reference'")
@@ -209,8 +229,7 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
     # (each block writes only its own rows: the numbers do not depend on who ran it)
     chunk_before = numba.set_parallel_chunksize(1) if parallel else None
     try:
-        call_compiled(entry, P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA,
-                      INFO, XEND, *extra)
+        call_compiled(entry, *batch.arrays, MA, INFO, XEND, *extra)
     finally:
         if parallel:
             numba.set_parallel_chunksize(chunk_before)
@@ -286,7 +305,7 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
                    for i, (pl, c) in enumerate(zip(plants, controllers, strict=False))])
     step = next(iter(steps))
     kernel_key = (model_of(P[0]).NAME, int(X0.shape[1]), *step_reference(step))
-    arrays = (P, X0, CP, CS0, float(T), int(n), NSUB,
-              float(settings.divergence_angle), int(settings.max_events_per_tick), SP, NOISE,
-              MC, max(1, len(names)))
+    arrays = BatchArrays(P, X0, CP, CS0, float(T), int(n), NSUB,
+                         float(settings.divergence_angle), int(settings.max_events_per_tick),
+                         SP, NOISE, MC, max(1, len(names)))
     return PreparedBatch(arrays=arrays, T=float(T), kernel_key=kernel_key)
