@@ -217,10 +217,8 @@ def format_value(value) -> str:
 
 def override_literal(key: str, value) -> str:
     """A Python value as the TOML literal ``--set`` takes (strings quoted)."""
-    if isinstance(value, str):
-        return json.dumps(value)  # a TOML basic string
-    if isinstance(value, (bool, int, float)) or (hasattr(value, "dtype")
-                                                 and getattr(value, "ndim", 1) == 0):
+    if isinstance(value, (str, bool, int, float)) or (hasattr(value, "dtype")
+                                                      and getattr(value, "ndim", 1) == 0):
         return format_value(value)
     raise ParameterError(f"overrides[{key!r}] = {value!r}: give a number, a bool or a string "
                          "(as flexarm run --set takes)")

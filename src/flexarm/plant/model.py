@@ -70,7 +70,7 @@ def advance_module(model: ModuleType, nx: int) -> ModuleType:
         claim_module_caches(model)  # a model of another package: its cache goes stale with ours
         hooks = f"import {model.__name__} as model\n\nNX = {int(nx)}\n"
         mod = instantiate(_advance_template, hooks, [source_of(model)],
-                           f"advance_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+                          f"advance_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
     INSTANCES[key] = mod
     return mod
 

@@ -34,8 +34,8 @@ def sample_module(model: ModuleType, nx: int) -> ModuleType:
         mod = _sample_template
     else:
         mod = instantiate(_sample_template, f"import {adv.__name__} as plant\n",
-                           [source_of(model)],
-                           f"sample_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+                          [source_of(model)],
+                          f"sample_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
     INSTANCES[key] = mod
     return mod
 
@@ -54,8 +54,8 @@ def sampled_module(template: ModuleType, model: ModuleType, nx: int) -> ModuleTy
     else:
         stem = template.__name__.rsplit(".", 1)[-1].lstrip("_")
         mod = instantiate(template, f"import {smp.__name__} as sample\n",
-                           [source_of(model), source_of(template)],
-                           f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
+                          [source_of(model), source_of(template)],
+                          f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{nx}")
     INSTANCES[key] = mod
     return mod
 
@@ -98,8 +98,8 @@ def _controlled_module(template: ModuleType, stem: str, model: ModuleType, nx: i
         if sizes is not None:
             hooks += f"\nSIZES = {sizes!r}\n"
         mod = instantiate(template, hooks,
-                           [source_of(model), source_of(sys.modules[module])],
-                           f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{name}")
+                          [source_of(model), source_of(sys.modules[module])],
+                          f"{stem}_{model.__name__.rsplit('.', 1)[-1]}_{name}")
     INSTANCES[key] = mod
     return mod
 
