@@ -25,7 +25,7 @@ from pathlib import Path
 from types import ModuleType
 
 import numba
-from numba import njit, prange  # noqa: F401  (re-exported)
+from numba import prange  # noqa: F401  (re-exported)
 
 from . import _numba_internals as internals
 
@@ -35,6 +35,27 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 #: :mod:`flexarm.sim._lockstep` and :func:`flexarm.plant._advance.substep_lanes`): they need
 #: their callees' bodies in their own IR, so that the loop holds no call.
 LANE_LOOPS = frozenset({"substep_lanes", "_sample_end_lanes", "_ticks"})
+
+
+def njit(fn=None, /, *, entry: bool = False, **options):
+    """numba's ``njit`` for flexarm's compiled functions: ``@njit(cache=True, ...)``.
+
+    A function is compiled for compiled callers only, unless ``entry=True``: without the
+    two wrappers numba builds around every function it compiles, for calls from Python and
+    from C. Those wrappers (unboxing every argument) cost about a quarter of a kernel's
+    cold compile, and a callee's are never used. A call from Python still works: it goes
+    to a twin compiled with its wrappers on first use
+    (:class:`flexarm._numba_internals.CalleeDispatcher`), so only the functions Python
+    calls in every run, and compiled code calls too, are worth marking ``entry``: a kernel
+    (``closed_loop``, which the batches also call) compiles once for both.
+    """
+    if fn is not None:
+        return njit(entry=entry, **options)(fn)
+
+    def decorate(f):
+        return numba.njit(**options)(f) if entry else internals.callee(f, options)
+
+    return decorate
 
 
 def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # an njit option value

@@ -12,7 +12,12 @@ dispatcher's ``stats``; flexarm needs four things beyond that:
 * ``numba.np.unsafe.ndarray.to_fixed_tuple``, an array as a tuple of scalars (the state in
   registers, :mod:`flexarm.plant._advance`);
 * the ``_nrt`` option of ``njit``, to compile the lockstep sample loop without reference
-  counting (:mod:`flexarm.sim._lockstep`).
+  counting (:mod:`flexarm.sim._lockstep`);
+* the ``no_cpython_wrapper`` and ``no_cfunc_wrapper`` options of ``njit`` and a subclass of
+  numba's CPU dispatcher (``numba.core.registry.CPUDispatcher``) that sends calls from
+  Python to a twin compiled with its wrappers (:func:`callee`): a function only compiled
+  code calls is compiled without the two wrappers numba builds for calls from Python and C
+  — a quarter of a kernel's cold compile (:mod:`flexarm._jit`).
 
 :func:`check` tests each against the installed numba and raises one error naming what
 moved; ``tests/test_numba_internals.py`` calls it, so a numba release that changes one
@@ -22,8 +27,11 @@ to the releases this was tested with (see ``docs/compiling.md`` for moving the b
 
 from __future__ import annotations
 
+import types
+
 import numba
 from numba.core import caching
+from numba.core.registry import CPUDispatcher
 
 #: name -> what flexarm uses it for (the test's and the error's words)
 INTERNALS = {
@@ -33,6 +41,8 @@ INTERNALS = {
     "Dispatcher._cache._cache_file._index_path": "whether a kernel is cached",
     "numba.np.unsafe.ndarray.to_fixed_tuple": "an array state as a tuple",
     "njit(_nrt=...)": "the lockstep loop without reference counting",
+    "njit(no_cpython_wrapper=..., no_cfunc_wrapper=...)": "callees compiled without wrappers",
+    "numba.core.registry.CPUDispatcher": "the callee dispatcher's base class",
 }
 
 
@@ -74,6 +84,50 @@ def nrt_option(enabled: bool) -> dict:
     return {"_nrt": bool(enabled)}
 
 
+#: the njit options of a function compiled for compiled callers only
+CALLEE_OPTIONS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+
+
+class CalleeDispatcher(CPUDispatcher):
+    """A dispatcher compiled without the wrappers that calls from Python (and C) go
+    through; compiled callers call its code directly, as any numba callee.
+
+    Calling its own compiled code from Python would jump through a wrapper that does not
+    exist, so a call from Python goes to :attr:`python_twin` instead: the same function
+    compiled with its wrappers, on first use (a test, a check in Python). The twin is a
+    copy of the function under another qualified name, so numba caches it in files of its
+    own (numba's cache index does not record the wrapper options)."""
+
+    def __call__(self, *args, **kwargs):
+        return self.python_twin(*args, **kwargs)
+
+    @property
+    def python_twin(self):
+        twin = self.__dict__.get("_python_twin")
+        if twin is None:
+            f = self.py_func
+            g = types.FunctionType(f.__code__, f.__globals__, f.__name__, f.__defaults__,
+                                   f.__closure__)
+            g.__kwdefaults__ = f.__kwdefaults__
+            g.__qualname__ = f"{f.__qualname__}__python"
+            g.__module__ = f.__module__
+            g.__doc__ = f.__doc__
+            twin = numba.njit(**self.__dict__["_njit_options"])(g)
+            self.__dict__["_python_twin"] = twin
+        return twin
+
+
+def callee(fn, options: dict):
+    """``numba.njit(**options)(fn)`` compiled without wrappers: a
+    :class:`CalleeDispatcher` (``fn`` itself when numba's JIT is disabled)."""
+    disp = numba.njit(**options, **CALLEE_OPTIONS)(fn)
+    if not isinstance(disp, CPUDispatcher):  # NUMBA_DISABLE_JIT: the Python function
+        return disp
+    disp.__class__ = CalleeDispatcher
+    disp.__dict__["_njit_options"] = dict(options)
+    return disp
+
+
 def check() -> None:
     """Raise :class:`NumbaInternalsChanged` naming the first internal that is not as used."""
     for attr in ("_CacheLocator", "_SourceFileBackedLocatorMixin", "CacheImpl"):
@@ -107,3 +161,25 @@ def check() -> None:
         _fail("Dispatcher._cache._cache_file._index_path", f"is gone ({exc})")
     if not isinstance(path, str) or not path.endswith(".nbi"):
         _fail("Dispatcher._cache._cache_file._index_path", f"is {path!r}, not an .nbi file")
+    for option in CALLEE_OPTIONS:
+        if option not in dir(CPUTargetOptions):
+            _fail("njit(no_cpython_wrapper=..., no_cfunc_wrapper=...)",
+                  f"{option} is not an option of the CPU target")
+
+    def twice(x):
+        return 2.0 * x
+
+    inner = callee(twice, {})
+    if not isinstance(inner, CPUDispatcher):
+        _fail("numba.core.registry.CPUDispatcher", "is not the class njit returns")
+
+    @numba.njit
+    def outer(x):
+        return inner(x) + 1.0
+
+    if outer(1.5) != 4.0 or inner(1.5) != 3.0:  # compiled, then Python, callers
+        _fail("njit(no_cpython_wrapper=..., no_cfunc_wrapper=...)",
+              "gives another result through a compiled caller or the Python twin")
+    if inner.python_twin is inner or not inner.signatures:
+        _fail("numba.core.registry.CPUDispatcher",
+              "did not compile the callee for its compiled caller")

@@ -36,7 +36,7 @@ FICT_STABLE_STEP = 2.5
 FICT_MAX_SWITCHES = 64
 
 
-@njit(cache=True)
+@njit(cache=True, entry=True)  # from Python too
 def fict_matrix_inverse(pn, lam):
     """M⁻¹ of eq. (13) for the nominal link at λ̂."""
     return contact_matrix_inverse(pn[P_M], pn[P_L], pn[P_C], pn[P_TAU], pn[P_VE], lam)
@@ -56,7 +56,7 @@ def fict_outputs(f, thm, dthm, C):
     return link((thm, dthm, f[F_THT], f[F_DTHT], f[F_THC], f[F_S]), contact, C)
 
 
-@njit(cache=True)
+@njit(cache=True, entry=True)  # from Python too
 def link_rate(pn):
     """≈ |fastest eigenvalue| of the nominal link itself, motor held [1/s]: the tip's
     ω = √(c/(m l²)) of eq. (14), plus its Kelvin–Voigt damping cτ/(m l²) and the shape's
@@ -112,12 +112,19 @@ def fict_advance(f, thm0, thm1, T, C, nsub):
     its lanes (:func:`fict_start`, the plant's sub-step machinery, :func:`fict_store`).
     """
     x, contact, n_ev = fict_start(f, thm0, thm1, T)
-    none = f[0:0]  # no event log: the switches are only counted
-    # np.int64, not literals: advance_c is compiled once for the run and the lockstep batch
-    x, contact, slip, aux, rc = advance_c(x, contact, np.int64(1), C, 0.0, T, nsub, none, none,
-                                          none, n_ev, np.int64(FICT_MAX_SWITCHES))
+    # the switches are only counted (no event log), in int64 like the plant's own counters
+    # — advance_c is then compiled once, for the plant and this arm alike — in the memory
+    # of the counters' slots (zeroed: 0.0 and int 0 have the same bits), no allocation
+    count = n_ev.view(np.int64)
+    none_t = f[0:0]
+    x, contact, slip, aux, rc = advance_c(x, contact, np.int64(1), C, 0.0, T, nsub, none_t,
+                                          count[0:0], none_t, count,
+                                          np.int64(FICT_MAX_SWITCHES))
+    kept, switches = count[0], count[1]  # with no log, every switch is counted in [1]
+    n_ev[0] = kept
+    n_ev[1] = switches
     fict_store(f, x, contact)
-    return -1 if rc else int(n_ev[1])
+    return -1 if rc else int(switches)
 
 
 @njit(cache=True)

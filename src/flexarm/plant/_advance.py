@@ -40,7 +40,8 @@ def record_event(t, code, x, ev_t, ev_code, ev_x, n_ev):
     """Append event ``code`` at time t with state x to the log at index n_ev[0]; an event
     beyond the log's capacity len(ev_t) is counted in n_ev[1]. ``ev_x`` holds the states
     flat (row k at ev_x[k·NX:(k+1)·NX]) and may be shorter (then states are not kept).
-    n_ev may be an integer or a float array (the fictitious arm keeps it in its state)."""
+    n_ev may be an integer or a float array (the lockstep batch's fictitious-arm lanes
+    count in their float state; the single-run arm counts in int64, as the plant does)."""
     k = int(n_ev[0])
     if k < ev_t.shape[0]:
         ev_t[k] = t
@@ -294,7 +295,7 @@ def rhs(x, mode, u, p, dx):
                            model.link(xt, mode[MODE_CONTACT], C)), dx)
 
 
-@njit(cache=True)
+@njit(cache=True, entry=True)  # from Python: a plant's rates
 def rest_jacobians(P, h, out):
     """Forward-difference Jacobians of ẋ at rest (x = 0, u = 0) of every plant vector P[i],
     free and in contact, slipping: out[i, contact] (columns j: (f(h e_j) − f(0))/h). The

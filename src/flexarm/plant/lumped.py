@@ -130,7 +130,7 @@ C_KINEMATIC = 24  # 1: θm driven at the constant rate x[1] (Block III's fictiti
 
 
 # --------------------------------------------------------------------------- constants
-@njit(cache=True, inline=INLINE_IN_LANES)
+@njit(cache=True, inline=INLINE_IN_LANES, entry=True)  # from Python too
 def contact_matrix_inverse(m, l, c, tau, ve, lam):
     """M⁻¹ of eq. (13) (with the Kelvin–Voigt term), entries (i11, i12, i21, i22).
 
@@ -428,7 +428,7 @@ def mechanical_energy(x, mode, p):
     return kin + strain + surface
 
 
-@njit(cache=True)
+@njit(cache=True, entry=True)  # from Python too
 def contact_stiff_rate(p, lam, i21, i22):
     """≈ |fastest eigenvalue| of contact at λl: |∂θ̇c/∂θc| of eq. (12) [1/s], from M⁻¹.
 

@@ -437,7 +437,8 @@ sample_end_lanes = njit(cache=True, **nrt_option(not NRT_FREE), error_model="num
 ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy")(_ticks)
 
 
-@njit(cache=True, parallel=True, nogil=True)  # a study prepares its next chunk meanwhile
+# nogil: a study prepares its next chunk meanwhile
+@njit(cache=True, parallel=True, nogil=True, entry=True)
 def lockstep_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, n_int,
                    MA, INFO, XEND, lanes):
     """:func:`flexarm.sim._loop.closed_loop_batch` in blocks of ``lanes`` ≤ :data:`LANES`
@@ -452,7 +453,7 @@ def lockstep_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOIS
                   SP, NOISE, MC, n_int, MA, INFO, XEND)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, entry=True)
 def lockstep_batch_serial(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
                           n_int, MA, INFO, XEND, lanes):
     """:func:`lockstep_batch` on the calling thread only, without the GIL."""

@@ -40,7 +40,9 @@ from ..control.basic import hold_step as controller_step
 model = plant.model
 
 
-@njit(cache=True, nogil=True)  # runs alongside other threads (an identification's Jacobian)
+# nogil: runs alongside other threads (an identification's Jacobian); an entry: Python
+# calls it, and so does run_variant (one compile for both)
+@njit(cache=True, nogil=True, entry=True)
 def closed_loop(p, x0, cp, cs, T, n_ticks, nsub, div_angle, max_ev, sp, gl_noise, mc, ma, sig,
                 internals, ev_t, ev_code, ev_x, keep_events, info, x_end, log_every):
     """Run the controller against the plant for n_ticks samples.
@@ -120,7 +122,8 @@ def run_variant(i, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOIS
                 INFO[i], XEND[i], np.int64(1))
 
 
-@njit(cache=True, parallel=True, nogil=True)  # a study prepares its next chunk meanwhile
+# nogil: a study prepares its next chunk meanwhile
+@njit(cache=True, parallel=True, nogil=True, entry=True)
 def closed_loop_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
                       n_int, MA, INFO, XEND):
     """Run variant i = 0..len(P)−1 with plant P[i], controller vectors CP[i], CS0[i].
@@ -133,7 +136,7 @@ def closed_loop_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, N
                     n_int, MA, INFO, XEND)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, entry=True)
 def closed_loop_batch_serial(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE,
                              MC, n_int, MA, INFO, XEND):
     """:func:`closed_loop_batch` on the calling thread only, without the GIL (for callers

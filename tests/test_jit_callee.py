@@ -1,0 +1,89 @@
+"""flexarm's ``njit``: a function only compiled code calls is compiled without numba's
+Python and C wrappers; a call from Python goes to a twin compiled with them. Both give the
+same numbers, and the functions Python calls in every run are entries (compiled once, with
+their wrappers, for Python and compiled callers alike)."""
+
+from __future__ import annotations
+
+import os
+
+import numba
+import numpy as np
+import pytest
+
+from flexarm import _jit
+from flexarm._numba_internals import CalleeDispatcher, index_path
+
+
+def _clip_step(lam, alpha, a, b, lo, hi):  # eq. (24)'s shape, defined here: a fresh function
+    lam = lam + alpha * (a - b)
+    return min(max(lam, lo), hi)
+
+
+def test_a_callee_runs_for_compiled_callers_and_from_python():
+    f = _jit.njit(_clip_step)
+    assert isinstance(f, CalleeDispatcher)
+
+    @numba.njit
+    def caller(x):
+        return f(x, 0.5, 1.0, 0.2, 0.0, 1.0)
+
+    assert caller(0.3) == pytest.approx(0.7, abs=0.0)  # compiled caller: the callee's code
+    assert len(f.signatures) == 1
+    assert "_python_twin" not in f.__dict__  # nothing compiled for Python yet
+    assert f(0.3, 0.5, 1.0, 0.2, 0.0, 1.0) == caller(0.3)  # Python: the twin, same number
+    assert f(0.9, 0.5, 1.0, 0.2, 0.0, 1.0) == 1.0  # clipped
+    twin = f.python_twin
+    assert twin is not f and not isinstance(twin, CalleeDispatcher)
+    assert twin.py_func.__code__ is f.py_func.__code__
+    assert len(f.signatures) == 1  # the Python call compiled the twin, not the callee
+
+
+def test_the_twin_is_cached_apart_from_the_callee(tmp_path, monkeypatch):
+    """numba's cache index does not record the wrapper options: the callee and its twin
+    must have files of their own, or one would load the other's code."""
+    from flexarm.estimation.fictitious_arm import update_contact_ratio
+
+    assert isinstance(update_contact_ratio, CalleeDispatcher)
+    assert update_contact_ratio(0.5, 0.01, 2.0, 1.0, 0.1, 0.95) == pytest.approx(0.51)
+    twin = update_contact_ratio.python_twin
+    assert index_path(twin) != index_path(update_contact_ratio)
+    assert os.path.dirname(index_path(twin)) == os.path.dirname(index_path(update_contact_ratio))
+
+
+def test_entries_keep_their_wrappers():
+    """The kernels Python calls, which the batches also call, compile once for both."""
+    from flexarm.plant import _advance
+    from flexarm.sim import _lockstep, _loop
+
+    for entry in (_loop.closed_loop, _loop.closed_loop_batch, _loop.closed_loop_batch_serial,
+                  _lockstep.lockstep_batch, _lockstep.lockstep_batch_serial,
+                  _advance.rest_jacobians):
+        assert isinstance(entry, numba.core.registry.CPUDispatcher)
+        assert not isinstance(entry, CalleeDispatcher), entry
+    assert isinstance(_loop.run_variant, CalleeDispatcher)  # only compiled code calls it
+
+
+def test_a_callee_taking_arrays_from_python():
+    """Arrays and tuples through the twin, as the Python-side checks and tests pass them:
+    the same bits as the callee's own code under a compiled caller."""
+    from flexarm.io.scenario import load_scenario
+    from flexarm.plant import lumped
+    from flexarm.plant.model import plant_vector
+
+    consts = lumped.consts
+    assert isinstance(consts, CalleeDispatcher)
+
+    @numba.njit
+    def caller(p, u):
+        return consts(p, u)
+
+    p = plant_vector(load_scenario("paper-08").plant)
+    np.testing.assert_array_equal(np.asarray(consts(p, 1.5)), np.asarray(caller(p, 1.5)))
+    assert np.isfinite(np.asarray(consts(p, 1.5))).all()
+
+
+def test_jit_disabled_gives_the_python_function(monkeypatch):
+    monkeypatch.setattr(numba.core.config, "DISABLE_JIT", True)
+    f = _jit.njit(_clip_step)
+    assert f is _clip_step
