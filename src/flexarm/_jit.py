@@ -31,13 +31,30 @@ from . import _numba_internals as internals
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 
-#: The loops over a block's lanes that LLVM vectorises (the lockstep batch kernel,
-#: :mod:`flexarm.sim._lockstep` and :func:`flexarm.plant._advance.substep_lanes`): they need
-#: their callees' bodies in their own IR, so that the loop holds no call.
-LANE_LOOPS = frozenset({"substep_lanes", "_sample_end_lanes", "_ticks"})
+class _InlineInLanes:
+    """The marker ``njit(inline=INLINE_IN_LANES)``: see :data:`INLINE_IN_LANES`."""
+
+    def __repr__(self) -> str:
+        return "INLINE_IN_LANES"
 
 
-def njit(fn=None, /, *, entry: bool = False, **options):
+#: ``njit(..., inline=INLINE_IN_LANES)``: the function's IR is inlined into the lockstep
+#: kernel's lane loops (``njit(..., lane_loop=True)``: the loops over a block's lanes that
+#: LLVM vectorises, :mod:`flexarm.sim._lockstep` and
+#: :func:`flexarm.plant._advance.substep_lanes`; callees of callees too, as their bodies
+#: join the loop's IR), which need their callees' bodies so that the loop holds no call;
+#: everywhere else it is compiled once and called.
+#:
+#: IR inlining costs numba's front end most of a kernel's compile time (each inlined body
+#: is typed again at every call site); the single-run kernel calls compiled functions,
+#: each compiled and cached once. Its own per-sample helpers (:mod:`flexarm.sim._kernel`,
+#: :mod:`flexarm.sim._online_metrics`, :mod:`flexarm.sim._sample`) stay
+#: ``inline="always"``: called, each call would count references on every array it is
+#: passed, a sixth of the run (docs/compiling.md).
+INLINE_IN_LANES = _InlineInLanes()
+
+
+def njit(fn=None, /, *, entry: bool = False, lane_loop: bool = False, **options):
     """numba's ``njit`` for flexarm's compiled functions: ``@njit(cache=True, ...)``.
 
     A function is compiled for compiled callers only, unless ``entry=True``: without the
@@ -48,29 +65,27 @@ def njit(fn=None, /, *, entry: bool = False, **options):
     (:class:`flexarm._numba_internals.CalleeDispatcher`), so only the functions Python
     calls in every run, and compiled code calls too, are worth marking ``entry``: a kernel
     (``closed_loop``, which the batches also call) compiles once for both.
+
+    ``inline=INLINE_IN_LANES`` marks a function for the lane loops (:data:`INLINE_IN_LANES`),
+    ``lane_loop=True`` makes the function one (its pipeline inlines the marked functions:
+    :class:`flexarm._numba_internals.LaneLoopCompiler`).
     """
     if fn is not None:
-        return njit(entry=entry, **options)(fn)
+        return njit(entry=entry, lane_loop=lane_loop, **options)(fn)
+    if options.get("inline") is INLINE_IN_LANES:
+        options = {k: v for k, v in options.items() if k != "inline"}
+        for_lanes = True
+    else:
+        for_lanes = False
+    if lane_loop:
+        options["pipeline_class"] = internals.LaneLoopCompiler
 
     def decorate(f):
+        if for_lanes:
+            internals.LANE_INLINED.add(f)
         return numba.njit(**options)(f) if entry else internals.callee(f, options)
 
     return decorate
-
-
-def INLINE_IN_LANES(expr, caller_ir, callee_ir) -> bool:  # an njit option value
-    """numba inlining cost model (``njit(inline=INLINE_IN_LANES)``): inline the function's
-    IR into the lane loops (:data:`LANE_LOOPS`; callees of callees too, as their bodies
-    join the loop's IR) and nowhere else.
-
-    IR inlining costs numba's front end most of a kernel's compile time (each inlined body
-    is typed again at every call site): the single-run kernel calls compiled functions, each
-    compiled and cached once, and compiles in about a third of the time it took with them
-    inlined (its run is slower: about 7.5 ms instead of 5.6 ms of CPU for paper-08's 10 s,
-    docs/compiling.md), while the lane loops get the bodies they vectorise. The loop's own
-    per-sample helpers (:mod:`flexarm.sim._kernel`, :mod:`flexarm.sim._online_metrics`) stay
-    ``inline="always"``: inlined into the one loop they cost no compile time and save 0.6 ms."""
-    return caller_ir.func_id.func_qualname in LANE_LOOPS
 
 
 @lru_cache(maxsize=1)

@@ -17,7 +17,14 @@ dispatcher's ``stats``; flexarm needs four things beyond that:
   numba's CPU dispatcher (``numba.core.registry.CPUDispatcher``) that sends calls from
   Python to a twin compiled with its wrappers (:func:`callee`): a function only compiled
   code calls is compiled without the two wrappers numba builds for calls from Python and C
-  — a quarter of a kernel's cold compile (:mod:`flexarm._jit`).
+  — a quarter of a kernel's cold compile (:mod:`flexarm._jit`);
+* a **compiler pipeline for the lane loops** (:class:`LaneLoopCompiler`: numba's nopython
+  pipeline, ``numba.core.compiler.DefaultPassBuilder``, with its inlining pass
+  ``numba.core.untyped_passes.InlineInlinables`` subclassed): the lockstep kernel's lane
+  loops take in the IR of the functions marked for them (:data:`LANE_INLINED`), and no
+  other function looks at those at all. numba's own way, an inlining cost model, builds
+  the callee's IR at every call site of every function before asking the model — seconds
+  of every kernel's compile, for calls it then leaves alone.
 
 :func:`check` tests each against the installed numba and raises one error naming what
 moved; ``tests/test_numba_internals.py`` calls it, so a numba release that changes one
@@ -31,7 +38,11 @@ import types
 
 import numba
 from numba.core import caching
+from numba.core.compiler import Compiler, DefaultPassBuilder
+from numba.core.compiler_machinery import register_pass
+from numba.core.ir_utils import resolve_func_from_module
 from numba.core.registry import CPUDispatcher
+from numba.core.untyped_passes import InlineInlinables
 
 #: name -> what flexarm uses it for (the test's and the error's words)
 INTERNALS = {
@@ -43,6 +54,8 @@ INTERNALS = {
     "njit(_nrt=...)": "the lockstep loop without reference counting",
     "njit(no_cpython_wrapper=..., no_cfunc_wrapper=...)": "callees compiled without wrappers",
     "numba.core.registry.CPUDispatcher": "the callee dispatcher's base class",
+    "numba.core.untyped_passes.InlineInlinables": "the lane loops' inlining pass",
+    "numba.core.compiler.DefaultPassBuilder": "the lane loops' compiler pipeline",
 }
 
 
@@ -128,6 +141,59 @@ def callee(fn, options: dict):
     return disp
 
 
+#: the Python functions whose IR the lane loops take in (``flexarm._jit.njit(inline=
+#: INLINE_IN_LANES)``; callees of callees too, as their bodies join the loop's IR)
+LANE_INLINED: set = set()
+
+
+def _called_function(func_ir, expr):
+    """The Python function behind the dispatcher that call ``expr`` calls, as numba's
+    inlining pass finds it (a global, or an attribute of an imported module), or None."""
+    try:
+        target = func_ir.get_definition(expr.func)
+        if getattr(target, "op", None) == "getattr":
+            value = resolve_func_from_module(func_ir, target)
+        else:
+            value = getattr(target, "value", None)
+    except Exception:  # not resolvable here: numba's own pass decides
+        return None
+    return getattr(value, "py_func", None)
+
+
+@register_pass(mutates_CFG=True, analysis_only=False)
+class InlineIntoLanes(InlineInlinables):
+    """numba's inlining pass, which also inlines every function of :data:`LANE_INLINED`
+    (the pass of :class:`LaneLoopCompiler`, the lane loops' pipeline)."""
+
+    _name = "flexarm_inline_into_lanes"
+
+    def _do_work(self, state, work_list, block, i, expr, inline_worker):
+        fn = _called_function(state.func_ir, expr)
+        if fn is not None and fn in LANE_INLINED:
+            _, _, _, new_blocks = inline_worker.inline_function(state.func_ir, block, i, fn)
+            for blk in new_blocks:
+                work_list.append(blk)
+            return True
+        return super()._do_work(state, work_list, block, i, expr, inline_worker)
+
+
+class LaneLoopCompiler(Compiler):
+    """numba's compiler with :class:`InlineIntoLanes` in place of its inlining pass:
+    ``njit(pipeline_class=LaneLoopCompiler)`` compiles a lane loop."""
+
+    def define_pipelines(self):
+        if self.state.flags.force_pyobject:  # pragma: no cover - flexarm is nopython only
+            return super().define_pipelines()
+        pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
+        if not any(p is InlineInlinables for p, _ in pm.passes):
+            _fail("numba.core.untyped_passes.InlineInlinables",
+                  "is not in numba's nopython pipeline")
+        pm.passes = [(InlineIntoLanes if p is InlineInlinables else p, what)
+                     for p, what in pm.passes]
+        pm.finalize()
+        return [pm]
+
+
 def check() -> None:
     """Raise :class:`NumbaInternalsChanged` naming the first internal that is not as used."""
     for attr in ("_CacheLocator", "_SourceFileBackedLocatorMixin", "CacheImpl"):
@@ -183,3 +249,25 @@ def check() -> None:
     if inner.python_twin is inner or not inner.signatures:
         _fail("numba.core.registry.CPUDispatcher",
               "did not compile the callee for its compiled caller")
+
+    def plus_one(x):
+        return x + 1.0
+
+    leaf = callee(plus_one, {})
+    LANE_INLINED.add(plus_one)
+    try:
+        @numba.njit(pipeline_class=LaneLoopCompiler)
+        def lane_loop(x):
+            return leaf(x)
+
+        @numba.njit
+        def other(x):
+            return leaf(x)
+
+        if lane_loop(1.0) != 2.0 or other(1.0) != 2.0:
+            _fail("numba.core.untyped_passes.InlineInlinables", "changed a result")
+        if len(leaf.signatures) != 1:  # compiled for other, inlined into lane_loop
+            _fail("numba.core.untyped_passes.InlineInlinables",
+                  f"inlined {2 - len(leaf.signatures)} of two calls, not one")
+    finally:
+        LANE_INLINED.discard(plus_one)

@@ -217,7 +217,7 @@ def fires(g0, g1):
     return f
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", lane_loop=True)
 def substep_lanes(j, w, B, C0, P, b0, xp):
     """Sub-step j of lanes 0 .. w − 1 of a block: lanes that run it (run flag 1 and j below
     their sub-step count) and see no event take it (their state updated in B); those that

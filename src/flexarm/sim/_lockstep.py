@@ -432,9 +432,10 @@ def _constants_type():
 #: lane and sample). A model whose constants carry arrays (the beam) allocates them in
 #: the loop and keeps reference counting.
 NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
-sample_end_lanes = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy")(
-    _sample_end_lanes)
-ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy")(_ticks)
+sample_end_lanes = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy",
+                        lane_loop=True)(_sample_end_lanes)
+ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy", lane_loop=True)(
+    _ticks)
 
 
 # nogil: a study prepares its next chunk meanwhile
