@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 
 
 __all__ = ["FORCE_REL_TOL", "VERDICT_COLUMNS", "Verdict", "run_verdict",
-           "summary_fractions", "verdict_from_metrics"]
+           "summary_fractions", "verdict_from_metrics", "verdict_passes"]
 
 FORCE_REL_TOL = 0.10          # |F_e − F_d| ≤ 10 % of F_d …
 FORCE_ABS_TOL = 0.1           # … and never tighter than 0.1 N [N]
@@ -165,6 +165,38 @@ def verdict_from_metrics(metrics: dict, scenario, *, force_error_max: float | No
                   bounds=_lambda_bounds(c),
                   track=_finite(metrics.get("free_tracking_error_max_deg")),
                   track_tol=TRACKING_TOL_DEG, desired_force=F_d)
+
+
+def verdict_passes(metrics: dict, status, scenario):
+    """Which rows :func:`verdict_from_metrics` passes (``passed``, every verdict), for
+    arrays of metrics and statuses of runs of one scenario's controller and duration
+    (a study's chunk): the same tests, with the same numbers, on whole columns. A row
+    it passes has every study column True and no failure text; the others are judged
+    row by row (:func:`verdict_from_metrics`, for the text of their failures)."""
+    import numpy as np
+
+    def column(name):
+        return np.asarray(metrics[name], dtype=float)
+
+    c = scenario.controller
+    F_d = float(c.desired_force)
+    completed = np.asarray(status).astype(str) == "completed"
+    with np.errstate(invalid="ignore", over="ignore"):
+        # completed: the last second's error; else |F_e(t_f) − F_d| (NaN when unknown)
+        err = np.where(completed, column("force_error_last_max_N"), np.nan)
+        err = np.where(np.isfinite(err), err, np.abs(column("force_final_N") - F_d))
+        ok = (completed & np.isfinite(column("t_contact_s"))
+              & (np.where(np.isfinite(err), err, np.inf) <= _force_tol(F_d)))
+        t_sat = column("time_saturated_s")
+        ok &= np.isfinite(t_sat) & (t_sat <= SATURATED_FRACTION * float(scenario.sim.duration))
+        bounds = _lambda_bounds(c)
+        if bounds is not None:
+            lam, (lo, hi) = column("lambda_hat_final"), bounds
+            ok &= np.isfinite(lam) & ~(np.minimum(np.abs(lam - lo), np.abs(lam - hi))
+                                       <= _BOUND_TOL)
+        track = column("free_tracking_error_max_deg")
+        ok &= np.isfinite(track) & (track <= TRACKING_TOL_DEG)
+    return ok
 
 
 def _lambda_bounds(controller) -> tuple[float, float] | None:

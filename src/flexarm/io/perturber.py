@@ -19,6 +19,8 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
+import numpy as np
+
 from .._validation import Frozen
 from ..errors import ParameterError
 from ..params import PlantParams
@@ -26,7 +28,7 @@ from .schema import initial_contact_problem
 from .design import UNREAD_NOMINAL
 from .scenario import apply_overrides
 
-__all__ = ["Perturber", "perturb"]
+__all__ = ["Perturber", "perturb", "plant_fields"]
 
 
 def perturb(s, overrides):
@@ -80,10 +82,7 @@ class Perturber:
         updates = self._plant_numbers(overrides)
         if updates is None:
             return perturb(self.base, overrides)
-        if self._template is None:
-            self._template = perturb(self.base, [])
-            self._sections = {name: getattr(self._template.plant, name).model_dump()
-                              for name in _SECTIONS}
+        self._prepare()
         plant = self._template.plant
         try:
             parts = {name: getattr(plant, name) for name in PlantParams.model_fields}
@@ -95,6 +94,73 @@ class Perturber:
         except (ParameterError, ValueError):
             return perturb(self.base, overrides)  # the generic path's error message
         return self._template.model_copy(update={"plant": new_plant})
+
+    def _prepare(self):
+        if self._template is None:
+            self._template = perturb(self.base, [])
+            self._sections = {name: getattr(self._template.plant, name).model_dump()
+                              for name in _SECTIONS}
+
+    def plant_rows(self, fields: Sequence[tuple[str, str]], values: np.ndarray):
+        """:meth:`__call__` of many samples that set the same plant numbers: sample i sets
+        field ``fields[j]`` (section, name: :func:`plant_fields`) to ``values[i, j]``.
+
+        Returns the scenarios, None for a sample the fast path does not take (an invalid
+        value: :meth:`__call__` of its overrides says why), and their plant vectors
+        (:func:`flexarm.plant.model.plant_vector`, rows of None samples unset) — the base's
+        vector with the changed sections' common slots (:data:`~flexarm.plant.layout.COMMON_SLOTS`)
+        written and the model's derived slots made again (its ``with_derived``), which is
+        how a link model's ``plant_array`` builds a vector; checked against ``plant_array``
+        on the first sample, the vectors are None (made one by one) when a model builds
+        them otherwise or a changed section is not of the common slots.
+        """
+        from ..plant.layout import COMMON_SLOTS
+        from ..plant.model import model_named, plant_vector
+
+        self._prepare()
+        template = self._template
+        plant = template.plant
+        values = np.asarray(values, dtype=np.float64)
+        by_section: dict[str, list[tuple[int, str]]] = {}
+        for j, (section, name) in enumerate(fields):
+            by_section.setdefault(section, []).append((j, name))
+        base_parts = {name: getattr(plant, name) for name in PlantParams.model_fields}
+        scenarios: list = []
+        rows = values.tolist()  # Python floats, as the generic path reads them
+        for row in rows:
+            try:
+                parts = dict(base_parts)
+                for section, names in by_section.items():
+                    parts[section] = _SECTIONS[section](
+                        **{**self._sections[section], **{name: row[j] for j, name in names}})
+                new_plant = PlantParams(**parts)
+                if initial_contact_problem(new_plant, template.initial):
+                    raise ValueError("starts in contact")
+            except (ParameterError, ValueError):
+                scenarios.append(None)
+                continue
+            scenarios.append(template.model_copy(update={"plant": new_plant}))
+        slots = [(slot, section, name, codes[0] if codes else None)
+                 for slot, section, name, *codes in COMMON_SLOTS if section in by_section]
+        common = {section for _, section, _, *_ in COMMON_SLOTS}
+        first = next((s for s in scenarios if s is not None), None)
+        if first is None or not set(by_section) <= common:
+            return scenarios, None
+        model = model_named(plant.link_model)
+        base_vector = plant_vector(plant)
+        P = np.repeat(base_vector[None, :], len(rows), axis=0)
+        for i, s in enumerate(scenarios):
+            if s is None:
+                continue
+            p = P[i].copy()
+            for slot, section, name, codes in slots:
+                value = getattr(getattr(s.plant, section), name)
+                p[slot] = codes[value] if codes is not None else value
+            P[i] = model.with_derived(p)
+        i0 = next(i for i, s in enumerate(scenarios) if s is not None)
+        if P[i0].tobytes() != plant_vector(first.plant).tobytes():
+            return scenarios, None
+        return scenarios, P
 
     @staticmethod
     def _plant_numbers(overrides: Sequence[str]) -> dict[str, dict[str, float]] | None:
@@ -120,3 +186,20 @@ class Perturber:
                 return None
             updates.setdefault(section, {})[name] = value
         return updates
+
+
+def plant_fields(keys: Sequence[str]) -> tuple[tuple[str, str], ...] | None:
+    """(section, field) of each key when every key (``plant.<section>.<field>``) sets a
+    float field of a plant section that the controller's model does not follow — what
+    :meth:`Perturber.plant_rows` takes — else None."""
+    out = []
+    for key in keys:
+        path = [p.strip() for p in key.strip().split(".")]
+        if len(path) != 3 or path[0] != "plant":
+            return None
+        section, name = path[1], path[2]
+        if section not in _SECTIONS or (section, name) in UNREAD_NOMINAL \
+                or not _float_field(_SECTIONS[section], name):
+            return None
+        out.append((section, name))
+    return tuple(out) if len(set(out)) == len(out) else None

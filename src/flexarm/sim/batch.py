@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
 from ._codegen import lockstep_module, loop_module, step_reference
-from .engine import metric_config, sensor_vectors, substep_counts
+from .engine import metric_configs, sensor_vectors, substep_counts
 from ._kernel import I_STATUS, I_TICK, NINFO
 from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulators  # noqa: F401
 from .status import LABELS
@@ -282,10 +282,8 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
             "batch per group")
     P = np.stack(vectors)
     X0 = np.stack([initial_state(P[i], ini) for i, ini in enumerate(initials)])
-    CP = np.stack([np.asarray(c.parameter_vector(pl, settings), float)
-                   for c, pl in zip(controllers, plants, strict=False)])
-    CS0 = np.stack([np.asarray(c.initial_state(pl, settings), float)
-                    for c, pl in zip(controllers, plants, strict=False)])
+    CP = _controller_rows("parameter_vector", controllers, plants, settings)
+    CS0 = _controller_rows("initial_state", controllers, plants, settings)
     if substeps is None:  # every variant's rate in one call; the first too stiff refused
         NSUB, errors = substep_counts(P, settings)
         bad = next((e for e in errors if e), None)
@@ -295,17 +293,66 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
         NSUB = np.asarray(substeps, dtype=np.int64)
         if NSUB.shape != (nvar,) or not np.all(NSUB >= 1):
             raise ParameterError(f"simulate_batch: substeps must be {nvar} counts ≥ 1")
-    sv = [sensor_vectors(s, n) for s in sensors]
+    by_sensors: dict[int, tuple] = {}  # a study's variants share their sensors object
+    sv = [by_sensors.get(id(s)) or by_sensors.setdefault(id(s), sensor_vectors(s, n))
+          for s in sensors]
     SP = np.stack([a for a, _ in sv])
     width = max(len(b) for _, b in sv)
     NOISE = np.zeros((nvar, width))
     for i, (_, b) in enumerate(sv):
         NOISE[i, : len(b)] = b
-    MC = np.stack([metric_config(pl, P[i], c, names, settings, metric_windows)
-                   for i, (pl, c) in enumerate(zip(plants, controllers, strict=False))])
+    MC = metric_configs(plants, P, controllers, names, settings, metric_windows)
     step = next(iter(steps))
     kernel_key = (model_of(P[0]).NAME, int(X0.shape[1]), *step_reference(step))
     arrays = BatchArrays(P, X0, CP, CS0, float(T), int(n), NSUB,
                          float(settings.divergence_angle), int(settings.max_events_per_tick),
                          SP, NOISE, MC, max(1, len(names)))
     return PreparedBatch(arrays=arrays, T=float(T), kernel_key=kernel_key)
+
+
+class _PlantRead(Exception):
+    """Raised by :class:`_NoPlant` when a controller's vector reads its plant argument."""
+
+
+class _NoPlant:
+    """A stand-in plant that refuses every read: a controller's ``parameter_vector`` or
+    ``initial_state`` that returns with it does not depend on the plant it is given."""
+
+    __slots__ = ()
+
+    def __getattribute__(self, name):
+        raise _PlantRead(name)
+
+    def __eq__(self, other):
+        raise _PlantRead("==")
+
+    def __hash__(self):
+        raise _PlantRead("hash")
+
+    def __bool__(self):
+        raise _PlantRead("bool")
+
+    def __len__(self):
+        raise _PlantRead("len")
+
+    def __iter__(self):
+        raise _PlantRead("iter")
+
+
+def _controller_rows(method: str, controllers, plants, settings) -> np.ndarray:
+    """``controller.<method>(plant, settings)`` of every row, as float rows. A study's
+    variants share one controller object across many true plants: a controller whose
+    vector does not read the plant (called with :class:`_NoPlant`, it returns) gives
+    one vector for all its rows, computed once; any other is called row by row."""
+    shared: dict[int, np.ndarray | None] = {}
+    rows = []
+    for c, pl in zip(controllers, plants, strict=True):
+        key = id(c)
+        if key not in shared:
+            try:
+                shared[key] = np.asarray(getattr(c, method)(_NoPlant(), settings), float)
+            except Exception:  # it reads the plant (or fails): row by row, as before
+                shared[key] = None
+        v = shared[key]
+        rows.append(v if v is not None else np.asarray(getattr(c, method)(pl, settings), float))
+    return np.stack(rows)

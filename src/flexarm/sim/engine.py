@@ -78,11 +78,16 @@ def substep_counts(P: np.ndarray, settings: SimSettings) -> tuple[np.ndarray, li
 
     counts = np.zeros(n, dtype=np.int64)
     errors = [""] * n
-    for i, rate in enumerate(fastest_rates(P)):
-        count = _auto_substeps(float(rate), settings) if np.isfinite(rate) else None
-        if count is not None and count <= MAX_AUTO_SUBSTEPS:
-            counts[i] = count
-            continue
+    rates = fastest_rates(P)
+    finite = np.isfinite(rates)
+    # _auto_substeps of every finite rate at once: the same operations in the same order
+    # on float64 (np.ceil of a float is math.ceil's integer)
+    with np.errstate(over="ignore", invalid="ignore"):
+        auto = np.ceil(settings.sample_time * np.where(finite, rates, 0.0)
+                       / settings.step_stiffness - 1e-9)
+    fits = finite & (auto <= MAX_AUTO_SUBSTEPS)
+    counts[fits] = np.maximum(1, auto[fits]).astype(np.int64)
+    for i in np.flatnonzero(~fits):
         try:  # the one-run path says why (and raises what it raises)
             counts[i] = choose_substeps(P[i], settings)
         except ParameterError as exc:
@@ -212,8 +217,31 @@ def sensor_vectors(sensors: SensorParams, n_ticks: int) -> tuple[np.ndarray, np.
     return sp, noise
 
 
+#: the slots of :func:`metric_config` that follow the plant (the rest follow the
+#: controller, the settings and the windows): :func:`metric_configs` writes them per row
+PLANT_METRIC_SLOTS = (M_LAM, M_USAT)
+
+
+def metric_configs(plants, P, controllers, names, settings, windows) -> np.ndarray:
+    """:func:`metric_config` of every row of a batch (plants, their vectors ``P`` and
+    their controllers): the controller's part once per controller object, the plant's
+    (:data:`PLANT_METRIC_SLOTS`) per row."""
+    n = len(plants)
+    MC = np.empty((n, NMC))
+    done: dict[int, np.ndarray] = {}
+    for i, (plant, c) in enumerate(zip(plants, controllers, strict=True)):
+        row = done.get(id(c))
+        if row is None:
+            row = done[id(c)] = metric_config(plant, P[i], c, names, settings, windows)
+        MC[i] = row
+    MC[:, M_LAM] = [plant.environment.contact_ratio for plant in plants]
+    MC[:, M_USAT] = P[:, P_USAT]
+    return MC
+
+
 def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
-    """Config of the in-kernel metrics: windows, F_d, true λ, λ̂ column, θd trajectory."""
+    """Config of the in-kernel metrics: windows, F_d, true λ, λ̂ column, θd trajectory
+    (the plant's slots: :data:`PLANT_METRIC_SLOTS`)."""
     from ..control.trajectory import ConstantTrajectory
 
     t_c, t_p = windows

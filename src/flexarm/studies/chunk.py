@@ -88,23 +88,34 @@ def run_chunk(base, variants: Sequence[Variant], start: int, *, parallel: bool =
 
 def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
     """The Python half of a chunk: each variant's scenario (perturbed, checked), grouped by
-    settings, as kernel arrays (:func:`flexarm.sim.batch.prepare_batch`)."""
+    settings, as kernel arrays (:func:`flexarm.sim.batch.prepare_batch`). Variants that set
+    the same plant numbers are perturbed together (:meth:`Perturber.plant_rows
+    <flexarm.io.perturber.Perturber.plant_rows>`, their plant vectors made from the base's);
+    any other, and every invalid one, through :class:`~flexarm.io.perturber.Perturber`."""
     from ..io.perturber import Perturber
     from ..plant.model import plant_vector
     from ..sim.batch import prepare_batch
     from ..sim.engine import substep_counts
 
-    scenarios: list = []
-    messages: list[str] = []
+    n = len(variants)
+    scenarios: list = [None] * n
+    vectors: list = [None] * n
+    messages: list[str] = [""] * n
     perturb = Perturber(base)  # flexarm.io.perturber.perturb, fast for plant numbers
-    for v in variants:
+    for rows, fields, values in _plant_number_rows(variants):
+        made, P = perturb.plant_rows(fields, values)
+        for j, i in enumerate(rows):
+            scenarios[i] = made[j]
+            if P is not None and made[j] is not None:
+                vectors[i] = P[j]
+    for i, v in enumerate(variants):
+        if scenarios[i] is not None:
+            continue
         try:
             # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
-            scenarios.append(perturb(v.overrides) if v.overrides else base)
-            messages.append("")
+            scenarios[i] = perturb(v.overrides) if v.overrides else base
         except ParameterError as exc:
-            scenarios.append(None)
-            messages.append(" ".join(str(exc).split()))
+            messages[i] = " ".join(str(exc).split())
     work = ChunkWork(variants=variants, start=start, scenarios=scenarios, messages=messages)
     groups: dict[str, list[int]] = {}
     settings_key = _SettingsKeys()
@@ -113,7 +124,8 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
             groups.setdefault(settings_key(s), []).append(i)
     for idx in groups.values():
         first = scenarios[idx[0]]
-        P = np.stack([plant_vector(scenarios[i].plant) for i in idx])
+        P = np.stack([vectors[i] if vectors[i] is not None else plant_vector(scenarios[i].plant)
+                      for i in idx])
         # a model too stiff to integrate (sub-steps over the cap) is an invalid row
         counts, errors = substep_counts(P, first.sim)
         keep = [j for j, e in enumerate(errors) if not e]
@@ -131,6 +143,33 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
             metric_windows=(first.metrics.t_c, first.metrics.t_p),
             vectors=P[keep], substeps=counts[keep])))
     return work
+
+
+def _plant_number_rows(variants):
+    """(rows, fields, values) of the variants that set only plant numbers
+    (:func:`~flexarm.io.perturber.plant_fields`), grouped by the fields they set: a block
+    of Monte Carlo samples gives its draws as they are; other variants' overrides are read
+    as :class:`~flexarm.io.perturber.Perturber` reads them."""
+    from ..io.perturber import Perturber, plant_fields
+
+    numbers = getattr(variants, "plant_numbers", None)
+    if numbers is not None:  # a block of samples made as columns
+        keys, values = numbers()
+        fields = plant_fields(keys)
+        if fields is not None:
+            yield list(range(len(variants))), fields, values
+        return
+    groups: dict[tuple, tuple[list[int], list[list[float]]]] = {}
+    for i, v in enumerate(variants):
+        updates = Perturber._plant_numbers(v.overrides) if v.overrides else None
+        if not updates:
+            continue
+        fields = tuple((section, name) for section, f in updates.items() for name in f)
+        rows, values = groups.setdefault(fields, ([], []))
+        rows.append(i)
+        values.append([f[name] for f in updates.values() for name in f])
+    for fields, (rows, values) in groups.items():
+        yield rows, fields, np.array(values, dtype=np.float64)
 
 
 def run_kernels(work: ChunkWork, *, parallel: bool = True, threads: int | None = None,
@@ -170,47 +209,106 @@ def chunk_table(work: ChunkWork, results: Sequence) -> Any:
 
 def _table(variants, start, metrics, status, failure, messages, scenarios):
     """The chunk's rows: the variants' columns (run, label, parameters, seed, sample), then
-    the metrics, status, failure time, message and verdicts, in one frame."""
+    the metrics, status, failure time, message and verdicts, in one frame built once from
+    whole columns of the study table's types (:func:`head_columns`)."""
     import pandas as pd
 
-    rows = []
-    for i, v in enumerate(variants):
-        row = {"run": start + i, "label": v.label}
-        row.update(v.params)
-        row["seed"] = -1 if v.seed is None else int(v.seed)
-        row["sample"] = -1 if v.sample is None else int(v.sample)
-        rows.append(row)
-    head = pd.DataFrame(rows)
-    cols = {c: head[c] for c in head.columns}
+    cols = head_columns(variants, start)
     for k, a in metrics.items():
-        cols[k] = a.astype(float)
-    cols["status"] = status.astype(str)
-    cols["failure_time_s"] = failure
-    cols["message"] = messages
+        cols[k] = np.asarray(a, dtype=np.float64)
+    cols["status"] = _text(np.asarray(status).astype(str).tolist(), pd)
+    cols["failure_time_s"] = np.asarray(failure, dtype=np.float64)
+    cols["message"] = _text(messages, pd)
     cols.update(_verdict_columns(scenarios, metrics, status))
-    return _columns(pd.DataFrame(cols))
+    return pd.DataFrame(cols)
+
+
+def head_columns(variants, start: int) -> dict:
+    """The variants' own columns of a study table — run, label, parameters (key path →
+    value), seed and sample (−1: not a Monte Carlo sample) — as whole columns. Variants
+    with the same parameters, each of one type in every row (floats, integers, booleans or
+    strings), give one array per column; others (a parameter some rows lack, mixed types)
+    are typed as a frame of their rows types them, then :func:`_columns`."""
+    import pandas as pd
+
+    block = getattr(variants, "head_columns", None)  # samples made as columns already
+    if block is not None:
+        return block(start)
+    n = len(variants)
+    keys = list(variants[0].params) if n else []
+    params = {}
+    if all(list(v.params) == keys for v in variants):
+        params = {k: _param_column([v.params[k] for v in variants], pd) for k in keys}
+    if any(c is None for c in params.values()) or len(params) != len(keys):
+        rows = []
+        for i, v in enumerate(variants):
+            row = {"run": start + i, "label": v.label}
+            row.update(v.params)
+            row["seed"] = -1 if v.seed is None else int(v.seed)
+            row["sample"] = -1 if v.sample is None else int(v.sample)
+            rows.append(row)
+        head = _columns(pd.DataFrame(rows))
+        return {c: head[c] for c in head.columns}
+    return {"run": np.arange(start, start + n, dtype=np.int64),
+            "label": _text([v.label for v in variants], pd),
+            **params,
+            "seed": np.array([-1 if v.seed is None else int(v.seed) for v in variants],
+                             dtype=np.int64),
+            "sample": np.array([-1 if v.sample is None else int(v.sample) for v in variants],
+                               dtype=np.int64)}
+
+
+def _param_column(values: list, pd):
+    """One parameter's values as a column of their one type, or None (mixed, missing)."""
+    kinds = {type(v) for v in values}
+    if kinds == {float}:
+        return np.array(values, dtype=np.float64)
+    if kinds == {bool}:
+        return np.array(values, dtype=bool)
+    if kinds == {int} and all(-2**63 <= v < 2**63 for v in values):
+        return np.array(values, dtype=np.int64)
+    if kinds == {str}:
+        return _text(values, pd)
+    return None
+
+
+def _text(values, pd):
+    """A column of strings, of the type pandas gives a list of them (``str`` from pandas 3,
+    ``object`` before): the type a frame of the rows had."""
+    return pd.Series(list(values)).array
 
 
 def _verdict_columns(scenarios, metrics, status) -> dict:
     """The task verdicts of each row (:mod:`flexarm.analysis.verdict`; the force at t_f:
-    the kernel keeps no traces), one boolean column each, and the failures as text."""
-    from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics
+    the kernel keeps no traces), one boolean column each, and the failures as text. The
+    rows of one controller and duration are judged together
+    (:func:`~flexarm.analysis.verdict.verdict_passes`); a row that fails a verdict is
+    judged alone for the text of its failures."""
+    import pandas as pd
 
-    cols = {c: [] for c in VERDICT_COLUMNS}
-    failures = []
+    from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics, verdict_passes
+
+    n = len(scenarios)
+    out = {c: np.zeros(n, dtype=bool) for c in VERDICT_COLUMNS}
+    failures = np.full(n, "invalid", dtype=object)
+    groups: dict[tuple[int, int], list[int]] = {}
     for i, s in enumerate(scenarios):
-        if s is None:
-            for c in VERDICT_COLUMNS:
-                cols[c].append(False)
-            failures.append("invalid")
-            continue
-        v = verdict_from_metrics({**{k: a[i] for k, a in metrics.items()},
-                                  "status": str(status[i])}, s)
-        for c, ok in v.columns().items():
-            cols[c].append(bool(ok))
-        failures.append("; ".join(v.failures))
-    out = {c: np.array(cols[c], dtype=bool) for c in VERDICT_COLUMNS}
-    out["verdict_failures"] = failures
+        if s is not None:
+            groups.setdefault((id(s.controller), id(s.sim)), []).append(i)
+    for rows in groups.values():
+        idx = np.array(rows)
+        ok = verdict_passes({k: a[idx] for k, a in metrics.items()}, status[idx],
+                            scenarios[rows[0]])
+        for c in VERDICT_COLUMNS:
+            out[c][idx[ok]] = True
+        failures[idx[ok]] = ""
+        for i in idx[~ok]:
+            v = verdict_from_metrics({**{k: a[i] for k, a in metrics.items()},
+                                      "status": str(status[i])}, scenarios[i])
+            for c, passed in v.columns().items():
+                out[c][i] = bool(passed)
+            failures[i] = "; ".join(v.failures)
+    out["verdict_failures"] = _text(failures.tolist(), pd)
     return out
 
 def chunk_traces(scenarios, start: int):
