@@ -108,9 +108,10 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
             scenarios[i] = made[j]
             if P is not None and made[j] is not None:
                 vectors[i] = P[j]
-    for i, v in enumerate(variants):
+    for i in range(n):
         if scenarios[i] is not None:
             continue
+        v = variants[i]  # of a block of samples: made here, for the rows left
         try:
             # the true plant is perturbed, the controller keeps its model (flexarm.io.design)
             scenarios[i] = perturb(v.overrides) if v.overrides else base
@@ -232,14 +233,17 @@ def head_columns(variants, start: int) -> dict:
     import pandas as pd
 
     block = getattr(variants, "head_columns", None)  # samples made as columns already
-    if block is not None:
-        return block(start)
+    cols = block(start) if block is not None else None
+    if cols is not None:
+        return cols
     n = len(variants)
     keys = list(variants[0].params) if n else []
-    params = {}
-    if all(list(v.params) == keys for v in variants):
-        params = {k: _param_column([v.params[k] for v in variants], pd) for k in keys}
-    if any(c is None for c in params.values()) or len(params) != len(keys):
+    uniform = all(list(v.params) == keys for v in variants)
+    params = {k: _param_column([v.params[k] for v in variants], pd) for k in keys} \
+        if uniform else {}
+    ids = [-1 if x is None else int(x) for v in variants for x in (v.seed, v.sample)]
+    if not uniform or any(c is None for c in params.values()) \
+            or not all(-2**63 <= x < 2**63 for x in ids):
         rows = []
         for i, v in enumerate(variants):
             row = {"run": start + i, "label": v.label}
@@ -252,10 +256,8 @@ def head_columns(variants, start: int) -> dict:
     return {"run": np.arange(start, start + n, dtype=np.int64),
             "label": _text([v.label for v in variants], pd),
             **params,
-            "seed": np.array([-1 if v.seed is None else int(v.seed) for v in variants],
-                             dtype=np.int64),
-            "sample": np.array([-1 if v.sample is None else int(v.sample) for v in variants],
-                               dtype=np.int64)}
+            "seed": np.array(ids[0::2], dtype=np.int64),
+            "sample": np.array(ids[1::2], dtype=np.int64)}
 
 
 def _param_column(values: list, pd):

@@ -97,6 +97,12 @@ class LazyVariants(Sequence):
     def __iter__(self):
         return (self._make(k) for k in range(self._n))
 
+    def block(self, start: int, stop: int) -> Sequence:
+        """Variants start … stop − 1 made together when ``make`` can (its ``block``, e.g. a
+        Monte Carlo's draws as one array), else one by one: the same variants."""
+        block = getattr(self._make, "block", None)
+        return block(start, stop) if block is not None else self[start:stop]
+
 
 @dataclass(frozen=True)
 class StudyPlan:
@@ -129,6 +135,14 @@ class StudyPlan:
         """(index of the first run, variants) of chunk i."""
         start = self.chunk_start(i)
         return start, self.variants[start:start + self.chunk_size]
+
+    def chunk_block(self, i: int) -> tuple[int, Sequence[Variant]]:
+        """:meth:`chunk`, its variants made together where the plan can
+        (:meth:`LazyVariants.block`): what a chunk runs."""
+        start = self.chunk_start(i)
+        if isinstance(self.variants, LazyVariants):
+            return start, self.variants.block(start, start + self.chunk_runs(i))
+        return self.chunk(i)
 
     def chunk_start(self, i: int) -> int:
         """The index of the first run of chunk i (its variants not made)."""

@@ -464,7 +464,7 @@ def _run(plan: StudyPlan, key: str, directory: Path | None, workers, client, pro
             base = client.scatter(plan.base, broadcast=True)
             futures = {}
             for i in todo:
-                start, vs = plan.chunk(i)
+                start, vs = plan.chunk_block(i)
                 fut = client.submit(run_chunk, base, vs, start, parallel=False,
                                     traces=plan.traces, kernel=kernel,
                                     key=f"flexarm-{key}-chunk-{i}", pure=False)
@@ -507,7 +507,7 @@ def _pipeline(plan: StudyPlan, todo: list[int], workers, kernel: str, finish) ->
     part in hand before it stops (it loses at most the chunk in the kernel)."""
 
     def prepare(i):
-        start, vs = plan.chunk(i)
+        start, vs = plan.chunk_block(i)
         return prepare_chunk(plan.base, vs, start)
 
     def rows(i, work, results):
