@@ -59,7 +59,7 @@ def test_a_block_of_samples_is_the_samples_one_by_one(short_base, seed):
         assert values.tolist() == [[v.params[k] for k in keys] for v in eager]
         head = pd.DataFrame(head_columns(block, start))
         assert head["run"].tolist() == head["sample"].tolist() == [v.sample for v in eager]
-        assert head["label"].tolist() == [v.label for v in eager]
+        assert head["label"].tolist() == block.labels() == [v.label for v in eager]
         assert (head["seed"] == seed).all()
 
 

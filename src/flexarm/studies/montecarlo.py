@@ -163,6 +163,10 @@ class SampleBlock(Sequence):
         return Variant(overrides=tuple(f"{key}={format_value(v)}" for key, v in params.items()),
                        params=params, seed=self.seed, sample=k, label=f"sample {k}")
 
+    def labels(self) -> list[str]:
+        """The samples' labels (``sample k``), as their variants' (without making them)."""
+        return [f"sample {k}" for k in range(self.start, self.start + len(self))]
+
     def plant_numbers(self) -> tuple[tuple[str, ...], np.ndarray]:
         """(keys, draws): what the samples set, as :meth:`Perturber.plant_rows
         <flexarm.io.perturber.Perturber.plant_rows>` takes it."""
@@ -181,7 +185,7 @@ class SampleBlock(Sequence):
         n = len(self)
         runs = np.arange(start, start + n, dtype=np.int64)
         return {"run": runs,
-                "label": pd.Series([f"sample {k}" for k in range(start, start + n)]).array,
+                "label": pd.Series(self.labels()).array,
                 **{key: self.values[:, j].copy() for j, key in enumerate(self.keys)},
                 "seed": np.full(n, self.seed, dtype=np.int64), "sample": runs.copy()}
 

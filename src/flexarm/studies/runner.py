@@ -245,7 +245,7 @@ def _check_part(plan: StudyPlan, directory: Path, i: int, pd):
         return None, None, "no record of how it was written"
     except (OSError, ValueError) as exc:
         return None, None, f"its record is unreadable ({exc})"
-    start, variants = plan.chunk(i)
+    start, variants = plan.chunk_block(i)
     data = pq.read_bytes()
     try:
         df = pd.read_parquet(pq)
@@ -261,7 +261,9 @@ def _check_part(plan: StudyPlan, directory: Path, i: int, pd):
     runs = df["run"].tolist() if "run" in df else []
     if runs != list(range(start, start + len(variants))):
         return None, None, f"rows of other runs than the plan's {start}…{start + len(variants) - 1}"
-    if "label" in df and df["label"].tolist() != [v.label for v in variants]:
+    labels = getattr(variants, "labels", None)
+    if "label" in df and df["label"].tolist() != (
+            labels() if labels is not None else [v.label for v in variants]):
         return None, None, "rows of other variants than the plan's (labels differ)"
     if _sha256(data) != record.get("sha256"):
         return None, None, "its content differs from what was written (SHA-256)"
