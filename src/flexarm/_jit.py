@@ -47,10 +47,11 @@ class _InlineInLanes:
 #:
 #: IR inlining costs numba's front end most of a kernel's compile time (each inlined body
 #: is typed again at every call site); the single-run kernel calls compiled functions,
-#: each compiled and cached once. Its own per-sample helpers (:mod:`flexarm.sim._kernel`,
-#: :mod:`flexarm.sim._online_metrics`, :mod:`flexarm.sim._sample`) stay
-#: ``inline="always"``: called, each call would count references on every array it is
-#: passed, a sixth of the run (docs/compiling.md).
+#: each compiled and cached once. The per-sample helpers (:mod:`flexarm.sim._kernel`,
+#: :mod:`flexarm.sim._online_metrics`) stay ``inline="always"`` in the two halves of a
+#: sample (:mod:`flexarm.sim._sample`), which are compiled without reference counting
+#: for a model of plain floats: called with counting, they would count references on
+#: every array they are passed, a sixth of the run (docs/compiling.md).
 INLINE_IN_LANES = _InlineInLanes()
 
 

@@ -25,8 +25,11 @@ writes the instance for any other model by replacing the block of hook imports b
 from __future__ import annotations
 
 import numpy as np
+from numba import types
 
 from .._jit import njit
+from .._numba_internals import nrt_option
+from ..kernel.lanes import float_count
 from ..plant.layout import EV_BREAKAWAY, Y_THM
 from ._kernel import LS_THM_PREV, TICK_CONTINUE, sense, tick_apply
 from ._online_metrics import metrics_events
@@ -38,7 +41,36 @@ from ..plant import _advance as plant
 model = plant.model
 
 
-@njit(cache=True, inline="always")
+def _returned(fn, sig):
+    """The numba type ``fn`` returns for argument types ``sig`` (compiled, or loaded from
+    the cache, for them)."""
+    fn.compile(sig)
+    return next(s.return_type for s in fn.nopython_signatures if tuple(s.args) == sig)
+
+
+def _plain_floats() -> bool:
+    """Whether a sample of this model handles only floats besides the arrays it is passed:
+    its interval constants, its state and its link outputs are tuples of float64 (the
+    lumped model's; the beam's constants carry arrays)."""
+    try:
+        C = _returned(model.consts, (types.float64[::1], types.float64))
+        X = _returned(plant.load, (types.float64[::1],))
+        aux = _returned(model.link, (X, types.int64, C))
+    except Exception:  # a model whose hooks need more context: count references
+        return False
+    return all(float_count(t) is not None for t in (C, X, aux))
+
+
+#: The two halves are compiled functions of their own, shared by every controller's loop
+#: (and the environments) of this model, and compiled once for all of them. Then, for a
+#: model of plain floats, without reference counting: a call would otherwise count
+#: references on each of the arrays it is passed, a sixth of a paper-08 run (measured:
+#: 19.8 against 17.0 ms of CPU; 16.8 ms without the counting), which is why they were
+#: inlined into each loop before (numba typing them again for every controller).
+NRT_FREE = _plain_floats()
+
+
+@njit(cache=True, **nrt_option(not NRT_FREE))
 def sample_measure(x, contact, slip, C, aux, y, ym, sp, gl_noise, k, ls, T):
     """Sample k, first half: the true signals of state ``x`` (mode ``contact``, ``slip``;
     ``C``, ``aux`` the interval constants and link outputs it was reached with) into ``y``,
@@ -48,7 +80,7 @@ def sample_measure(x, contact, slip, C, aux, y, ym, sp, gl_noise, k, ls, T):
     ls[LS_THM_PREV] = ym[Y_THM]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **nrt_option(not NRT_FREE))
 def sample_hold(k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, sig,
                 row, mc, ma, nsub, ev_t, ev_code, ev_x, n_ev, max_ev):
     """Sample k, second half: the controller's ``u_new`` through
