@@ -87,3 +87,12 @@ def test_jit_disabled_gives_the_python_function(monkeypatch):
     monkeypatch.setattr(numba.core.config, "DISABLE_JIT", True)
     f = _jit.njit(_clip_step)
     assert f is _clip_step
+
+
+def test_a_callee_rebuilt_by_numba_still_serves_python():
+    """numba rebuilds a dispatcher from its function and options when it is unpickled in
+    another process; the twin is then made from those options."""
+    f = _jit.njit(_clip_step)
+    g = CalleeDispatcher(f.py_func, locals={}, targetoptions=dict(f.targetoptions))
+    assert "_njit_options" not in g.__dict__
+    assert g(0.3, 0.5, 1.0, 0.2, 0.0, 1.0) == f(0.3, 0.5, 1.0, 0.2, 0.0, 1.0)

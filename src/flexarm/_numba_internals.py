@@ -125,7 +125,13 @@ class CalleeDispatcher(CPUDispatcher):
             g.__qualname__ = f"{f.__qualname__}__python"
             g.__module__ = f.__module__
             g.__doc__ = f.__doc__
-            twin = numba.njit(**self.__dict__["_njit_options"])(g)
+            options = self.__dict__.get("_njit_options")
+            if options is None:  # rebuilt by numba (unpickled in another process)
+                options = {k: v for k, v in self.targetoptions.items()
+                           if k not in CALLEE_OPTIONS and k != "nopython"}
+                options["cache"] = self._cache is not None and type(self._cache).__name__ \
+                    != "NullCache"
+            twin = numba.njit(**options)(g)
             self.__dict__["_python_twin"] = twin
         return twin
 
