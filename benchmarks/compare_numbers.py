@@ -4,7 +4,9 @@ Runs, in each tree (a subprocess with that tree's ``src`` first on the path and 
 its own): the four paper runs (λ = 0.7, 0.8, with and without the disturbance observer),
 every logged signal and the final state; a batch of 40 perturbed paper-08 variants through
 ``simulate_batch`` (the per-variant kernel and the lockstep kernel, forced each way) and a
-20-sample Monte Carlo table. Then compares every array exactly (``np.array_equal``, NaN
+20-sample Monte Carlo table; a PD controller on the lumped and the beam plants, with
+ideal and with noisy, quantised, delayed sensors, one run each and a batch of 5 through
+both kernels. Then compares every array exactly (``np.array_equal``, NaN
 equal to NaN) and prints one line per item and a verdict::
 
     python benchmarks/compare_numbers.py --source OLD/src
@@ -53,6 +55,29 @@ for kernel in KERNELS:
     for k, v in b.metrics.items():
         out[f"batch {kernel[0]} {k}"] = np.asarray(v, dtype=float)
     out[f"batch {kernel[0]} final_state"] = np.asarray(b.final_state, dtype=float)
+import math
+from flexarm.control.pd import PDController
+from flexarm.control.trajectory import RampTrajectory
+from flexarm.params import SensorParams, plant_preset
+from flexarm.sim.engine import simulate
+pd = PDController(kp=200.0, kd=20.0, trajectory=RampTrajectory(end=math.radians(30.0), t_end=0.6))
+noisy = SensorParams(encoder_resolution=1e-4, velocity="difference", torque_noise_std=0.01,
+                     seed=5, computation_delay=True)
+for link in ("lumped", "beam"):
+    pl = plant_preset("paper", contact_ratio=0.8, link_model=link)
+    pd_settings = SimSettings(duration=2.0)
+    for sname, sens in (("ideal", None), ("noisy", noisy)):
+        r = simulate(pl, pd, pd_settings, sensors=sens)
+        for name, v in r.signals.items():
+            out[f"pd {link} {sname} {name}"] = np.asarray(v, dtype=float)
+        out[f"pd {link} {sname} final_state"] = np.asarray(r.final_state, dtype=float)
+    pls = [pl.replace(link=dict(pl.link.model_dump(), tip_mass=pl.link.tip_mass * (1 + 0.2 * j)))
+           for j in range(5)]
+    for kernel in KERNELS[:2]:
+        b = simulate_batch(pls, pd, pd_settings, sensors=[noisy] * 5, **kernel[1])
+        for k, v in b.metrics.items():
+            out[f"pd batch {link} {kernel[0]} {k}"] = np.asarray(v, dtype=float)
+        out[f"pd batch {link} {kernel[0]} final_state"] = np.asarray(b.final_state, dtype=float)
 from flexarm.studies.montecarlo import mc_plan
 from flexarm.studies.runner import run_plan
 short = apply_overrides(base, ["sim.duration=5"])

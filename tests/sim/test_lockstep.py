@@ -24,6 +24,7 @@ from flexarm.errors import ParameterError
 from flexarm.io.scenario import load_scenario
 from flexarm.params import InitialState, SimSettings, plant_preset
 from flexarm.sim.batch import prepare_batch, run_prepared, simulate_batch
+from flexarm.sim.records import BatchOutputs
 from flexarm.sim._kernel import I_EV_LOST, I_NEV, I_STATUS, I_TICK, NINFO
 from flexarm.sim._online_metrics import NMA
 
@@ -45,11 +46,9 @@ def paper08():
 
 def _raw(prep, kernel, lanes=None, parallel=True):
     """(MA, INFO, XEND) of a prepared batch, straight from the kernel."""
-    (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int) = prep.arrays
-    MA = np.zeros((len(prep), NMA))
-    INFO = np.zeros((len(prep), NINFO), dtype=np.int64)
-    XEND = np.zeros_like(X0)
-    args = (P, X0, CP, CS0, T, n, NSUB, div, max_ev, SP, NOISE, MC, n_int, MA, INFO, XEND)
+    out = BatchOutputs(np.zeros((len(prep), NMA)), np.zeros((len(prep), NINFO), dtype=np.int64),
+                       np.zeros_like(prep.arrays.X0))
+    args = (prep.arrays, out)
     if kernel == "reference":
         k = prep.kernel()
         call_compiled(k.closed_loop_batch if parallel else k.closed_loop_batch_serial, *args)
@@ -57,7 +56,7 @@ def _raw(prep, kernel, lanes=None, parallel=True):
         k = prep.lockstep_kernel()
         lanes = k.LANES if lanes is None else lanes
         call_compiled(k.lockstep_batch if parallel else k.lockstep_batch_serial, *args, lanes)
-    return MA, INFO, XEND
+    return out
 
 
 def _assert_same(prep, lanes_list=(3, 8), parallel=True):

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..sim._online_metrics import LAMBDA_SETTLE_TOL  # noqa: F401  (|λ̂ − λ| ≤ it: settled)
+from ..sim.records import MetricTrace
 
 #: Table III of the paper, read as (e_p [deg], e_f [N], RMSE, RMSV [V]) as spec §6 says
 #: (the printed header "RMSE RMSV e_f e_p" is garbled: e_p + e_f = RMSE only in this order).
@@ -189,10 +190,10 @@ def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: floa
         return _from_kernel(result, mc, T)
     ev_t, ev_code = event_arrays(result.events)
     ma = np.zeros(om.NMA)
-    om.metrics_from_trace(ma, mc, T, t, theta_d, np.asarray(result["tip_angle"], dtype=float),
-                          np.asarray(result["contact_force"], dtype=float),
-                          np.asarray(result["command_voltage"], dtype=float), u, lam_hat,
-                          ev_t, ev_code)
+    trace = MetricTrace(t, theta_d, np.asarray(result["tip_angle"], dtype=float),
+                        np.asarray(result["contact_force"], dtype=float),
+                        np.asarray(result["command_voltage"], dtype=float), u, lam_hat)
+    om.metrics_from_trace(ma, mc, T, trace, ev_t, ev_code)
     return PaperMetrics(**om.metrics_from_accumulator(ma, mc, T), status=str(result.status))
 
 

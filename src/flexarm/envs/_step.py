@@ -27,6 +27,7 @@ from ..control.trajectory import trajectory
 from ..plant.layout import NY, Y_CONTACT, Y_FE, Y_THT
 from ..sim._kernel import NSIG, TICK_CONTINUE, TICK_DIVERGED, is_diverged
 from ..sim._online_metrics import A_TCONTACT, M_FD, M_TRAJ
+from ..sim.records import Horizon, PlantState, SampleContext
 
 # --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---
 from ..sim import _sample as sample
@@ -52,6 +53,15 @@ NCFG = 13
 _RAD2DEG = 180.0 / math.pi
 
 
+@njit(cache=True, inline="always")
+def _measuring(p, sp, noise, y, ym, ls):
+    """The :class:`~flexarm.sim.records.SampleContext` of an arm's first measurement (its
+    first sample's half before the controller: nothing logged, no events)."""
+    return SampleContext(p, np.int64(1), sp, noise, y, ym, ls, np.zeros((NSIG, 0)), np.zeros(0),
+                         np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64),
+                         np.zeros(0), np.zeros(2, dtype=np.int64))
+
+
 @njit(cache=True)
 def reset_arms(ROWS, P, X, MODE, UA, LS, Y, YM, SP, NOISE, T):
     """The arms at indices ``ROWS`` at sample 0, as the closed loop starts a run: X[i] the
@@ -67,9 +77,9 @@ def reset_arms(ROWS, P, X, MODE, UA, LS, Y, YM, SP, NOISE, T):
         for j in range(LS.shape[1]):
             LS[i, j] = 0.0
         C = model.consts(P[i], 0.0)
-        aux = model.link(x, contact, C)
-        sample.sample_measure(x, contact, slip, C, aux, Y[i], YM[i], SP[i], NOISE[i],
-                              np.int64(0), LS[i], T)
+        state = PlantState(x, contact, slip, C, model.link(x, contact, C))
+        sample.sample_measure(np.int64(0), state, _measuring(P[i], SP[i], NOISE[i], Y[i], YM[i],
+                                                             LS[i]), T)
 
 
 @njit(cache=True)
@@ -98,6 +108,7 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
     T = cfg[C_T]
     n_ticks = int(cfg[C_NTICKS])
     div_angle = cfg[C_DIV_ANGLE]
+    horizon = Horizon(T, n_ticks, div_angle, max_ev)
     ev_t = np.zeros(max_ev + 2)
     ev_code = np.zeros(max_ev + 2, dtype=np.int64)
     ev_x = np.zeros(0)
@@ -120,16 +131,17 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
         contact = MODE[i, 0]
         slip = MODE[i, 1]
         C = model.consts(p, UA[i])  # the constants the state was reached with
-        aux = model.link(x, contact, C)
+        state = PlantState(x, contact, slip, C, model.link(x, contact, C))
+        ctx = SampleContext(p, NSUB[i], sp, NOISE[i], y, ym, ls, no_log, no_internals, mc, ma,
+                            ev_t, ev_code, ev_x, n_ev)
         flags = 0
         rc = 0
         last = False  # the episode's last sample: its tick alone (the engine's t_f)
         while True:  # one sample, and the last one's tick (the same inlined code, once)
             n_ev[0] = 0
             n_ev[1] = 0
-            code, rc_k, u, ua, x, contact, slip, C, aux = sample.sample_hold(
-                k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle,
-                no_log, no_internals, mc, ma, NSUB[i], ev_t, ev_code, ev_x, n_ev, max_ev)
+            code, rc_k, u, ua, state = sample.sample_hold(k, u_new, state, horizon, ctx)
+            x = state.x
             if code == TICK_DIVERGED:
                 flags |= END_DIVERGED  # the sample is past the bounds (tick_apply)
             if last or code != TICK_CONTINUE:
@@ -137,12 +149,12 @@ def step_arms(P, X, MODE, UA, LS, Y, YM, K, LASTC, NSUB, SP, NOISE, MA, MC, ACTI
             rc = rc_k
             for j in range(len(x)):
                 X[i, j] = x[j]
-            MODE[i, 0] = contact
-            MODE[i, 1] = slip
+            MODE[i, 0] = state.contact
+            MODE[i, 1] = state.slip
             UA[i] = ua
             k += 1
             K[i] = k
-            sample.sample_measure(x, contact, slip, C, aux, y, ym, sp, NOISE[i], k, ls, T)
+            sample.sample_measure(k, state, ctx, T)
             if is_diverged(x, y, u_new, div_angle, T):
                 flags |= END_DIVERGED
             if flags or rc or k < n_ticks:

@@ -25,6 +25,7 @@ from ..plant.layout import (
     Y_THT,
 )
 from ._online_metrics import metrics_tick
+from .records import Horizon
 from .status import COMPLETED_CODE, DIVERGED_CODE, FAILED_CODE
 
 #: Logged signals: (name, unit, long name). Row i of the signal log.
@@ -58,18 +59,26 @@ NINFO = 7
 
 
 @njit(cache=True, inline="always")
-def finish(info, x_end, status, last, n_ticks, n_ev, contact, slip, x):
-    """The end of a run into ``info`` (status, last valid row, event counts, the mode) and
-    its final (or offending) state into ``x_end`` (x: tuple or array)."""
-    info[I_STATUS] = status
-    info[I_LAST] = last
+def finish(info, x_end, end, n_ticks, n_ev, x):
+    """The end of a run (``end``, a :class:`~flexarm.sim.records.RunEnd`: status, last
+    valid sample, the mode) into ``info`` with the event counts ``n_ev``, and its final (or
+    offending) state into ``x_end`` (x: tuple or array)."""
+    info[I_STATUS] = end.status
+    info[I_LAST] = end.last
     info[I_NEV] = n_ev[0]
     info[I_EV_LOST] = n_ev[1]
-    info[I_CONTACT] = contact
-    info[I_SLIP] = slip
-    info[I_TICK] = last + 1 if status != STATUS_COMPLETED else n_ticks
+    info[I_CONTACT] = end.contact
+    info[I_SLIP] = end.slip
+    info[I_TICK] = end.last + 1 if end.status != STATUS_COMPLETED else n_ticks
     for m in range(len(x)):
         x_end[m] = x[m]
+
+
+@njit(cache=True, inline="always")
+def batch_horizon(batch):
+    """The :class:`~flexarm.sim.records.Horizon` of a
+    :class:`~flexarm.sim.records.BatchArrays`."""
+    return Horizon(batch.T, batch.n_ticks, batch.div_angle, batch.max_ev)
 
 
 @njit(cache=True, inline="always")
@@ -133,8 +142,10 @@ TICK_CONTINUE, TICK_DIVERGED, TICK_LAST = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
-def tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle):
-    """Sample k, second half, up to the log: delay, saturation, divergence check.
+def tick_saturate(k, u_new, x, y, p, sp, ls, horizon):
+    """Sample k, second half, up to the log: delay, saturation, divergence check (``horizon``
+    a :class:`~flexarm.sim.records.Horizon`; ``p``, ``sp``, ``ls`` the plant, sensor and
+    loop-state vectors).
 
     Returns (code, u, ua): TICK_DIVERGED, TICK_LAST or TICK_CONTINUE."""
     delay = sp[SP_DELAY] != 0.0  # (loads and stores unconditional: lane loops vectorise)
@@ -143,26 +154,28 @@ def tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle):
     ls[LS_U_PREV] = u_new if delay else u_prev
     usat = p[P_USAT]
     ua = min(max(u, -usat), usat)
-    if is_diverged(x, y, u_new, div_angle, T):
+    if is_diverged(x, y, u_new, horizon.div_angle, horizon.T):
         return TICK_DIVERGED, u, ua
-    return (TICK_LAST if k == n_ticks else TICK_CONTINUE), u, ua
+    return (TICK_LAST if k == horizon.n_ticks else TICK_CONTINUE), u, ua
 
 
 @njit(cache=True, inline="always")
-def tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc, ma):
+def tick_apply(k, u_new, x, y, horizon, ctx):
     """Sample k, second half: :func:`tick_saturate`, then the log (every
-    ``ls[LS_LOG_EVERY]``-th sample, when ``sig`` has columns) and the metrics (every
-    sample) unless it diverged (nothing logged then).
+    ``ls[LS_LOG_EVERY]``-th sample, when ``ctx.sig`` has columns) and the metrics (every
+    sample) unless it diverged (nothing logged then). ``ctx``: the run's
+    :class:`~flexarm.sim.records.SampleContext` (``y`` its true signals of sample k).
 
     Returns (code, u, ua): TICK_DIVERGED, TICK_LAST or TICK_CONTINUE.
     """
-    code, u, ua = tick_saturate(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle)
+    ls = ctx.ls
+    code, u, ua = tick_saturate(k, u_new, x, y, ctx.p, ctx.sp, ls, horizon)
     if code == TICK_DIVERGED:
         return code, u, ua
-    t = k * T
+    sig = ctx.sig
     if sig.shape[1] > 0:
         every = max(1, int(ls[LS_LOG_EVERY]))  # sim.log_every: every k-th sample logged
         if k % every == 0:
-            log_row(sig, k // every, t, y, u, ua)
-    metrics_tick(ma, mc, k, t, T, y, u, ua, row)
+            log_row(sig, k // every, k * horizon.T, y, u, ua)
+    metrics_tick(ctx.ma, ctx.mc, k, horizon.T, y, u, ua, ctx.row)
     return code, u, ua

@@ -53,7 +53,6 @@ from ..plant.layout import EV_BREAKAWAY, NP, NY, Y_THM
 from ._kernel import (
     LS_THM_PREV,
     NLS,
-    NSIG,
     NSP,
     STATUS_COMPLETED,
     STATUS_DIVERGED,
@@ -61,6 +60,7 @@ from ._kernel import (
     TICK_CONTINUE,
     TICK_DIVERGED,
     TICK_LAST,
+    batch_horizon,
     finish,
     sense,
     tick_saturate,
@@ -68,6 +68,7 @@ from ._kernel import (
 from ..kernel.lanerow import flat_view, lane_row
 from ..kernel.lanes import float_count, float_slots, lane_get, lane_put, lane_select
 from ._online_metrics import NMA, NMC, metrics_events, metrics_reset, metrics_tick
+from .records import BlockScratch, LanePrototypes, RunEnd
 
 # --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---
 from ..plant import _advance as plant
@@ -99,19 +100,20 @@ if LANE_FORM is None:
         return 0.0, 0.0, np.zeros(0)
 
     @njit(cache=True, inline="always")
-    def control_begin(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
+    def control_begin(l, k, t, y, FB, Z, protos):
         """The controller's part of lane l before the inner model's lockstep advance:
         here its whole step (its voltage into row Z_U); returns the inner sub-steps (0)."""
+        cp, cs, out = _controller_rows(Z, l)
         Z[Z_U * LANES + l] = controller_step(k, t, y, cp, cs, out)
         return 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none, no_p, nev):
+    def inner_lockstep(jmax, w, FB, Z, block, protos):
         """The controller's inner model, advanced for all lanes together: nothing here."""
         return
 
     @njit(cache=True, inline="always")
-    def control_end(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
+    def control_end(l, k, t, y, FB, Z, protos):
         """The controller's part of lane l after the inner advance: its voltage."""
         return Z[Z_U * LANES + l]
 else:
@@ -130,10 +132,11 @@ else:
         return fx, fC, np.zeros((inner.R_C + float_slots(fC)) * inner.LANES)
 
     @njit(cache=True, inline="always")
-    def control_begin(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
+    def control_begin(l, k, t, y, FB, Z, protos):
         """The controller's lane form up to its inner model's advance, which it puts in
         lane l of the inner buffer FB; returns the inner sub-steps of the lane (0: none)."""
         S = inner.LANES
+        cp, cs, out = _controller_rows(Z, l)
         go, x, contact, slip, C, nsub, dt = ctl_begin(k, t, y, cp, cs)
         lane_put(FB, S, inner.R_X, l, x)
         FB[inner.R_CONTACT * S + l] = contact
@@ -145,7 +148,7 @@ else:
         return nsub if go else 0
 
     @njit(cache=True, inline="always")
-    def inner_lockstep(jmax, w, FB, fC, fx, Z, CNTF, none, no_p, nev):
+    def inner_lockstep(jmax, w, FB, Z, block, protos):
         """The inner model of every lane that runs it, one sub-step at a time for all
         lanes together (:func:`flexarm.plant._advance.substep_lanes` of its advance); a lane
         whose event fires redoes that sub-step alone through the located path and is
@@ -156,6 +159,8 @@ else:
         state) are arrays of the types the plant's and the single run's calls pass, so
         numba compiles ``substep_lanes`` and ``advance_c`` once for all of them."""
         S = inner.LANES
+        fx, fC = protos.fx, protos.fC
+        CNTF, none, no_p, nev = block.CNTF, block.evx, block.no_p, block.nev
         for l in range(w):
             CNTF[l] = 0
         for j in range(jmax):
@@ -177,10 +182,12 @@ else:
                     FB[inner.R_RUN * S + l] = -1.0
 
     @njit(cache=True, inline="always")
-    def control_end(l, k, t, y, cp, cs, out, FB, Z, fx, fC):
+    def control_end(l, k, t, y, FB, Z, protos):
         """The controller's lane form from its inner model's advanced state on: the
         voltage."""
         S = inner.LANES
+        fx, fC = protos.fx, protos.fC
+        cp, cs, out = _controller_rows(Z, l)
         return ctl_end(k, t, y, cp, cs, out, lane_get(FB, S, inner.R_X, l, fx),
                        int(FB[inner.R_CONTACT * S + l]), int(FB[inner.R_SLIP * S + l]),
                        lane_get(FB, S, inner.R_C, l, fC), FB[inner.R_RUN * S + l] < 0.0)
@@ -209,28 +216,41 @@ NZ = Z_SLIP + 1
 MA_PROTO = (0.0,) * NMA  # the accumulators as a tuple (lane_get's prototype)
 
 
+@njit(cache=True, inline="always")
+def _controller_rows(Z, l):
+    """Lane l's controller parameter vector, state and internals row: views of Z."""
+    return (lane_row(Z, Z_CP, l, NCPV), lane_row(Z, Z_CS, l, NCSV),
+            lane_row(Z, Z_ROW, l, NINTV))
+
+
 @njit(cache=True)
-def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, n_int,
-              MA, INFO, XEND):
-    """Variants b0 .. b0 + w − 1 (w ≤ LANES) in lockstep (rows of MA, INFO, XEND written)."""
+def run_block(b0, w, batch, out):
+    """Variants b0 .. b0 + w − 1 (w ≤ LANES) of ``batch`` in lockstep (their rows of
+    ``out`` written)."""
     S = LANES
+    P, X0, CP, CS0, NSUB = batch.P, batch.X0, batch.CP, batch.CS0, batch.NSUB
+    SP, MC = batch.SP, batch.MC
+    T = batch.T
+    max_ev = batch.max_ev
     xp = plant.load(X0[b0])  # the state's type (a tuple of NX floats)
     C0 = model.consts(P[b0], 0.0)  # the constants' type
     fx, fC, FB0 = inner_prototypes(CP, CS0, b0)  # the controller's inner model, if any
     BUF = np.zeros(_plant_length(C0) + NZ * S + FB0.shape[0])
     B, Z, _ = block_views(BUF, C0)  # (FB is set by the controller's lane form)
-    CNT = np.zeros(w, dtype=np.int64)  # events located in the current interval
-    CNTF = np.zeros(w, dtype=np.int64)  # events of the controller's inner model
-    N0 = np.zeros(w, dtype=np.int64)
     # as the reference: the event buffer is emptied every sample and a sample fails past
     # max_ev events, so max_ev + 2 slots (with a break-away at the sample) never overflow
-    EVT = np.zeros((w, max_ev + 2))
-    EVC = np.zeros((w, max_ev + 2), dtype=np.int64)
-    NEVA = np.zeros((w, 2), dtype=np.int64)
-    evx = np.zeros(0)
-    no_p = np.zeros((0, 0))  # the inner model's advance: its arguments' types (inner_lockstep)
-    nev = np.zeros(2)
-    sig = np.zeros((NSIG, 0))
+    block = BlockScratch(
+        BUF,
+        np.zeros(w, dtype=np.int64),  # CNT: events located in the current interval
+        np.zeros(w, dtype=np.int64),  # CNTF: events of the controller's inner model
+        np.zeros(w, dtype=np.int64),  # N0
+        np.zeros((w, max_ev + 2)),  # EVT
+        np.zeros((w, max_ev + 2), dtype=np.int64),  # EVC
+        np.zeros((w, 2), dtype=np.int64),  # NEVA
+        np.zeros(0),  # evx
+        np.zeros((0, 0)),  # no_p: the inner model's advance, its arguments' types
+        np.zeros(2),  # nev
+    )
     mode = np.zeros(2, dtype=np.int64)
     for l in range(w):
         i = b0 + l
@@ -249,8 +269,7 @@ def run_block(b0, w, P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NO
         _copy_in(Z, Z_CS, l, CS0[i], NCSV)
         metrics_reset(lane_row(Z, Z_MA, l, NMA))
         Z[Z_ACT * S + l] = 1.0
-    ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-          EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, no_p, nev)
+    ticks(b0, w, batch, out, block, LanePrototypes(xp, C0, fx, fC))
 
 
 @njit(cache=True, inline="always")
@@ -275,15 +294,17 @@ def _copy_in(Z, r0, l, v, n):
 
 
 @njit(cache=True, inline="always")
-def _finish_lane(Z, l, MA, i, INFO, XEND, status, last, n_ticks, n_ev, contact, slip, x):
-    """The end of lane l's run: its info, final state and metric accumulators out."""
-    finish(INFO[i], XEND[i], status, last, n_ticks, n_ev, contact, slip, x)
+def _finish_lane(Z, l, out, i, end, n_ticks, n_ev, x):
+    """The end of lane l's run (variant i; ``end`` a :class:`~flexarm.sim.records.RunEnd`):
+    its info, final state and metric accumulators into its rows of ``out``."""
+    finish(out.INFO[i], out.XEND[i], end, n_ticks, n_ev, x)
+    MA = out.MA
     for m in range(NMA):
         MA[i, m] = Z[(Z_MA + m) * LANES + l]
     Z[Z_ACT * LANES + l] = 0.0
 
 
-def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, fC):
+def _sample_end_lanes(k, w, b0, batch, block, protos):
     """The second half of sample k for lanes 0 .. w − 1 in one branch-free loop: the
     controller's step from its inner model's advanced state on, the hold, saturation and
     divergence test (:func:`flexarm.sim._kernel.tick_saturate`), the metrics, the input's
@@ -292,9 +313,13 @@ def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, 
     tick code goes to row Z_CODE for :func:`ticks` to finish the lanes that end here.
 
     Compiled on its own (not inlined in :func:`ticks`: a third of the compile time), with
-    its buffers' views made here from BUF (:func:`block_views`)."""
+    its buffers' views made here from the block's buffer (:func:`block_views`)."""
     S = LANES
-    B, Z, FB = block_views(BUF, C0)
+    xp, C0 = protos.xp, protos.C0
+    P = batch.P
+    horizon = batch_horizon(batch)
+    T = horizon.T
+    B, Z, FB = block_views(block.BUF, C0)
     for l in range(w):
         x = lane_get(B, S, R_X, l, xp)
         contact = int(B[R_CONTACT * S + l])
@@ -306,16 +331,13 @@ def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, 
         ls = lane_row(Z, Z_LS, l, NLS)
         pv = lane_row(Z, Z_PV, l, NPV)
         row = lane_row(Z, Z_ROW, l, NINTV)
-        u_new = control_end(l, k, k * T, ym, lane_row(Z, Z_CP, l, NCPV),
-                            lane_row(Z, Z_CS, l, NCSV), row, FB, Z, fx, fC)
-        code, u, ua = tick_saturate(k, n_ticks, T, u_new, x, y, pv, lane_row(Z, Z_SP, l, NSP),
-                                    ls, div_angle)
+        u_new = control_end(l, k, k * T, ym, FB, Z, protos)
+        code, u, ua = tick_saturate(k, u_new, x, y, pv, lane_row(Z, Z_SP, l, NSP), ls, horizon)
         # tick_apply without the log (a batch keeps none): the sample into the metrics
         # unless it diverged — accumulated, then the accumulators before it put back by a
         # select (a store under the branch would keep the loop from vectorising)
         before = lane_get(Z, S, Z_MA, l, MA_PROTO)
-        metrics_tick(lane_row(Z, Z_MA, l, NMA), lane_row(Z, Z_MC, l, NMC), k, k * T, T, y, u,
-                     ua, row)
+        metrics_tick(lane_row(Z, Z_MA, l, NMA), lane_row(Z, Z_MC, l, NMC), k, T, y, u, ua, row)
         lane_select(Z, S, Z_MA, l, code != TICK_DIVERGED, lane_get(Z, S, Z_MA, l, MA_PROTO),
                     before)
         go = (Z[Z_ACT * S + l] != 0.0) & (code == TICK_CONTINUE)
@@ -327,11 +349,17 @@ def _sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, 
         B[R_RUN * S + l] = 1.0 if go else 0.0
 
 
-def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND, BUF, CNT, N0,
-           EVT, EVC, NEVA, evx, sig, xp, C0, CNTF, fx, fC, no_p, nev):
-    """The samples of a block (arrays allocated by :func:`run_block`)."""
+def _ticks(b0, w, batch, out, block, protos):
+    """The samples of a block: variants b0 .. b0 + w − 1 of ``batch`` (a
+    :class:`~flexarm.sim.records.BatchArrays`) into ``out``, with the scratch arrays
+    ``block`` (:class:`BlockScratch`) and the lanes' types ``protos``
+    (:class:`LanePrototypes`) that :func:`run_block` made."""
     S = LANES
-    B, Z, FB = block_views(BUF, C0)
+    P, NSUB, NOISE = batch.P, batch.NSUB, batch.NOISE
+    T, n_ticks, max_ev = batch.T, batch.n_ticks, batch.max_ev
+    CNT, N0, EVT, EVC, NEVA, evx = block.CNT, block.N0, block.EVT, block.EVC, block.NEVA, block.evx
+    xp, C0 = protos.xp, protos.C0
+    B, Z, FB = block_views(block.BUF, C0)
     for k in range(n_ticks + 1):
         jin = 0
         for l in range(w):  # each lane's measurement and its controller up to the inner model
@@ -349,11 +377,9 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             model.measure(x, contact, slip, C, aux, y)
             sense(y, ym, lane_row(Z, Z_SP, l, NSP), NOISE[i], k, ls[LS_THM_PREV], T)
             ls[LS_THM_PREV] = ym[Y_THM]
-            jin = max(jin, control_begin(l, k, k * T, ym, lane_row(Z, Z_CP, l, NCPV),
-                                         lane_row(Z, Z_CS, l, NCSV), lane_row(Z, Z_ROW, l, NINTV),
-                                         FB, Z, fx, fC))
-        inner_lockstep(jin, w, FB, fC, fx, Z, CNTF, evx, no_p, nev)  # evx: empty, only counted
-        sample_end_lanes(k, w, T, n_ticks, div_angle, BUF, sig, xp, C0, P, b0, fx, fC)
+            jin = max(jin, control_begin(l, k, k * T, ym, FB, Z, protos))
+        inner_lockstep(jin, w, FB, Z, block, protos)  # (block.evx: empty, only counted)
+        sample_end_lanes(k, w, b0, batch, block, protos)
         jmax = 0
         for l in range(w):  # the lanes that end at this sample; the others' input jump
             if Z[Z_ACT * S + l] == 0.0:
@@ -363,12 +389,12 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             contact = int(B[R_CONTACT * S + l])
             slip = int(B[R_SLIP * S + l])
             if code == TICK_DIVERGED:
-                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_DIVERGED, k - 1, n_ticks, NEVA[l],
-                             contact, slip, lane_get(B, S, R_X, l, xp))
+                _finish_lane(Z, l, out, i, RunEnd(STATUS_DIVERGED, k - 1, contact, slip),
+                             n_ticks, NEVA[l], lane_get(B, S, R_X, l, xp))
                 continue
             if code == TICK_LAST:
-                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_COMPLETED, n_ticks, n_ticks,
-                             NEVA[l], contact, slip, lane_get(B, S, R_X, l, xp))
+                _finish_lane(Z, l, out, i, RunEnd(STATUS_COMPLETED, n_ticks, contact, slip),
+                             n_ticks, NEVA[l], lane_get(B, S, R_X, l, xp))
                 continue
             n_ev = NEVA[l]
             N0[l] = n_ev[0]
@@ -405,9 +431,9 @@ def _ticks(b0, w, P, T, n_ticks, NSUB, div_angle, max_ev, NOISE, MA, INFO, XEND,
             metrics_events(lane_row(Z, Z_MA, l, NMA), EVT[l], EVC[l], N0[l], n_ev[0])
             n_ev[0] = 0
             if run < 0.0:
-                _finish_lane(Z, l, MA, i, INFO, XEND, STATUS_FAILED, k, n_ticks, n_ev,
-                             int(B[R_CONTACT * S + l]), int(B[R_SLIP * S + l]),
-                             lane_get(B, S, R_X, l, xp))
+                end = RunEnd(STATUS_FAILED, k, int(B[R_CONTACT * S + l]),
+                             int(B[R_SLIP * S + l]))
+                _finish_lane(Z, l, out, i, end, n_ticks, n_ev, lane_get(B, S, R_X, l, xp))
             B[R_RUN * S + l] = 0.0
 
 
@@ -440,25 +466,21 @@ ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy", lane_l
 
 # nogil: a study prepares its next chunk meanwhile
 @njit(cache=True, parallel=True, nogil=True, entry=True)
-def lockstep_batch(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC, n_int,
-                   MA, INFO, XEND, lanes):
+def lockstep_batch(batch, out, lanes):
     """:func:`flexarm.sim._loop.closed_loop_batch` in blocks of ``lanes`` ≤ :data:`LANES`
     variants (the last block may be shorter), the blocks spread over numba's threads; each
     block writes only its own rows, so the result depends neither on the thread count nor
     on ``lanes``."""
-    n = P.shape[0]
+    n = batch.P.shape[0]
     nb = (n + lanes - 1) // lanes
     for b in prange(nb):
         b0 = b * lanes
-        run_block(b0, min(lanes, n - b0), P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev,
-                  SP, NOISE, MC, n_int, MA, INFO, XEND)
+        run_block(b0, min(lanes, n - b0), batch, out)
 
 
 @njit(cache=True, nogil=True, entry=True)
-def lockstep_batch_serial(P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev, SP, NOISE, MC,
-                          n_int, MA, INFO, XEND, lanes):
+def lockstep_batch_serial(batch, out, lanes):
     """:func:`lockstep_batch` on the calling thread only, without the GIL."""
-    n = P.shape[0]
+    n = batch.P.shape[0]
     for b0 in range(0, n, lanes):
-        run_block(b0, min(lanes, n - b0), P, X0, CP, CS0, T, n_ticks, NSUB, div_angle, max_ev,
-                  SP, NOISE, MC, n_int, MA, INFO, XEND)
+        run_block(b0, min(lanes, n - b0), batch, out)

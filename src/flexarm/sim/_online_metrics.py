@@ -25,6 +25,7 @@ import numpy as np
 from .._jit import njit
 from ..control.trajectory import NTRAJ, trajectory
 from ..plant.layout import EV_CONTACT, EV_SEPARATION, Y_FE, Y_THT
+from .records import MetricSample
 
 M_TC, M_TP, M_TF, M_FD, M_LAM, M_LAM_INDEX, M_USAT, M_TLAST = range(8)
 M_TRAJ = 8
@@ -69,12 +70,14 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
 
 
 @njit(cache=True, inline="always")
-def metrics_sample(ma, mc, k, t, T, thd, tht, fe, u, ua, lam):
-    """Accumulate sample k: desired and true tip angle θd, θt [rad], true force F_e [N],
-    command u and applied ua [V], λ̂ (NaN when the controller has none).
+def metrics_sample(ma, mc, k, T, s):
+    """Accumulate sample k, ``s`` (:class:`~flexarm.sim.records.MetricSample`: its time,
+    desired and true tip angle θd, θt [rad], true force F_e [N], command u and applied ua
+    [V], λ̂, NaN when the controller has none).
 
     Every slot is written once, as a select between its new and its old value (no store
     under a branch: the lockstep batch's lane loop stays vectorisable)."""
+    t, thd, tht, fe, u, ua, lam = s
     tol = 1e-6 * T
     track = (thd - tht) * _G
     t_c, t_p, t_f, t_last, f_d, u_sat, lam_true = (mc[M_TC], mc[M_TP], mc[M_TF], mc[M_TLAST],
@@ -130,18 +133,21 @@ def internal_at(row, li):
 
 
 @njit(cache=True, inline="always")
-def metrics_tick(ma, mc, k, t, T, y, u, ua, internals_row):
-    """:func:`metrics_sample` in the kernel: θd from the configured trajectory, λ̂ from the
-    controller's internals row."""
+def metrics_tick(ma, mc, k, T, y, u, ua, internals_row):
+    """:func:`metrics_sample` in the kernel at t = k·T: θd from the configured trajectory,
+    λ̂ from the controller's internals row."""
+    t = k * T
     thd, dthd, ddthd = trajectory(mc[M_TRAJ:M_TRAJ + NTRAJ], t)
     lam = internal_at(internals_row, int(mc[M_LAM_INDEX]))
-    metrics_sample(ma, mc, k, t, T, thd, y[Y_THT], y[Y_FE], u, ua, lam)
+    metrics_sample(ma, mc, k, T, MetricSample(t, thd, y[Y_THT], y[Y_FE], u, ua, lam))
 
 
 @njit(cache=True)
-def metrics_from_trace(ma, mc, T, t, thd, tht, fe, u, ua, lam, ev_t, ev_code):
-    """The same accumulator from a logged run: sample by sample, with the events folded in
+def metrics_from_trace(ma, mc, T, trace, ev_t, ev_code):
+    """The same accumulator from a logged run (``trace``, a
+    :class:`~flexarm.sim.records.MetricTrace`): sample by sample, with the events folded in
     as the kernel folds them (those up to t_k before sample k)."""
+    t = trace.t
     metrics_reset(ma)
     j = 0
     n_ev = ev_t.shape[0]
@@ -150,7 +156,9 @@ def metrics_from_trace(ma, mc, T, t, thd, tht, fe, u, ua, lam, ev_t, ev_code):
         while j < n_ev and ev_t[j] <= t[k] + 1e-6 * T:
             j += 1
         metrics_events(ma, ev_t, ev_code, j0, j)
-        metrics_sample(ma, mc, k, t[k], T, thd[k], tht[k], fe[k], u[k], ua[k], lam[k])
+        metrics_sample(ma, mc, k, T, MetricSample(t[k], trace.thd[k], trace.tht[k],
+                                                  trace.fe[k], trace.u[k], trace.ua[k],
+                                                  trace.lam[k]))
 
 
 METRIC_NAMES = ("e_p_deg", "e_f_N", "rmse", "rmsv_V", "u_max_V", "time_saturated_s",

@@ -33,6 +33,7 @@ from ..kernel.lanes import float_count
 from ..plant.layout import EV_BREAKAWAY, Y_THM
 from ._kernel import LS_THM_PREV, TICK_CONTINUE, sense, tick_apply
 from ._online_metrics import metrics_events
+from .records import PlantState
 
 # --- hooks: flexarm.kernel.codegen replaces the lines from here to the end marker ---
 from ..plant import _advance as plant
@@ -71,41 +72,52 @@ NRT_FREE = _plain_floats()
 
 
 @njit(cache=True, **nrt_option(not NRT_FREE))
-def sample_measure(x, contact, slip, C, aux, y, ym, sp, gl_noise, k, ls, T):
-    """Sample k, first half: the true signals of state ``x`` (mode ``contact``, ``slip``;
-    ``C``, ``aux`` the interval constants and link outputs it was reached with) into ``y``,
-    the measured ones into ``ym``; the measured θm kept in ``ls`` for the next difference."""
-    model.measure(x, contact, slip, C, aux, y)
-    sense(y, ym, sp, gl_noise, k, ls[LS_THM_PREV], T)
+def sample_measure(k, state, ctx, T):
+    """Sample k, first half: the true signals of the plant's ``state`` (a
+    :class:`~flexarm.sim.records.PlantState`) into ``ctx.y``, the measured ones into
+    ``ctx.ym``; the measured θm kept in the loop state for the next difference (``ctx`` the
+    run's :class:`~flexarm.sim.records.SampleContext`, ``T`` the sample time)."""
+    y = ctx.y
+    ym = ctx.ym
+    ls = ctx.ls
+    model.measure(state.x, state.contact, state.slip, state.C, state.aux, y)
+    sense(y, ym, ctx.sp, ctx.gl_noise, k, ls[LS_THM_PREV], T)
     ls[LS_THM_PREV] = ym[Y_THM]
 
 
 @njit(cache=True, **nrt_option(not NRT_FREE))
-def sample_hold(k, n_ticks, T, u_new, x, contact, slip, C, aux, y, p, sp, ls, div_angle, sig,
-                row, mc, ma, nsub, ev_t, ev_code, ev_x, n_ev, max_ev):
+def sample_hold(k, u_new, state, horizon, ctx):
     """Sample k, second half: the controller's ``u_new`` through
-    :func:`~flexarm.sim._kernel.tick_apply` (``y`` the true signals of sample k), then —
-    unless that says the run ends here — the break-away test with the new input and the
-    advance over [k·T, (k + 1)·T] with ``nsub`` RK4 sub-steps, its events appended to
-    ev_t/ev_code/ev_x at n_ev[0] and folded into the metrics ``ma``.
+    :func:`~flexarm.sim._kernel.tick_apply` (``ctx.y`` the true signals of sample k), then
+    — unless that says the run ends here — the break-away test with the new input and the
+    advance of ``state`` (a :class:`~flexarm.sim.records.PlantState`) over [k·T, (k + 1)·T]
+    with ``ctx.nsub`` RK4 sub-steps, its events appended to ctx.ev_t/ev_code/ev_x at
+    ctx.n_ev[0] and folded into the metrics ``ctx.ma``.
 
-    Returns (code, rc, u, ua, x, contact, slip, C, aux): the tick's code (TICK_CONTINUE,
-    TICK_DIVERGED or TICK_LAST: then the state, mode and C come back unchanged), the
-    advance's rc (1: more than ``max_ev`` events in the interval), the command and the
-    applied voltage, and the state at t_{k+1} with its mode, interval constants and link
-    outputs.
+    Returns (code, rc, u, ua, state): the tick's code (TICK_CONTINUE, TICK_DIVERGED or
+    TICK_LAST: then the state comes back unchanged), the advance's rc (1: more than
+    ``horizon.max_ev`` events in the interval), the command and the applied voltage, and
+    the plant at t_{k+1}: its state, mode, interval constants and link outputs.
     """
-    code, u, ua = tick_apply(k, n_ticks, T, u_new, x, y, p, sp, ls, div_angle, sig, row, mc,
-                             ma)
+    x = state.x
+    code, u, ua = tick_apply(k, u_new, x, ctx.y, horizon, ctx)
     if code != TICK_CONTINUE:
-        return code, 0, u, ua, x, contact, slip, C, aux
+        return code, 0, u, ua, state
+    contact = state.contact
+    slip = state.slip
+    p = ctx.p
+    ev_t = ctx.ev_t
+    ev_code = ctx.ev_code
+    ev_x = ctx.ev_x
+    n_ev = ctx.n_ev
+    T = horizon.T
     n0 = n_ev[0]
     C = model.consts(p, ua)
-    new_slip = model.input_jump(x, contact, slip, C, aux)
+    new_slip = model.input_jump(x, contact, slip, C, state.aux)
     if new_slip != slip:
         slip = new_slip
         plant.record_event(k * T, np.int64(EV_BREAKAWAY), x, ev_t, ev_code, ev_x, n_ev)
-    x, contact, slip, aux, rc = plant.advance_c(x, contact, slip, C, k * T, T, nsub, ev_t,
-                                                ev_code, ev_x, n_ev, max_ev)
-    metrics_events(ma, ev_t, ev_code, n0, n_ev[0])
-    return code, rc, u, ua, x, contact, slip, C, aux
+    x, contact, slip, aux, rc = plant.advance_c(x, contact, slip, C, k * T, T, ctx.nsub, ev_t,
+                                                ev_code, ev_x, n_ev, horizon.max_ev)
+    metrics_events(ctx.ma, ev_t, ev_code, n0, n_ev[0])
+    return code, rc, u, ua, PlantState(x, contact, slip, C, aux)

@@ -12,7 +12,6 @@ in its row, never an exception.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -21,9 +20,10 @@ from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
 from ..plant.model import initial_state, model_of, plant_vector
 from ._codegen import lockstep_module, loop_module, step_reference
-from .engine import metric_configs, sensor_vectors, substep_counts
+from .engine import horizon_of, metric_configs, sensor_vectors, substep_counts
 from ._kernel import I_STATUS, I_TICK, NINFO
 from ._online_metrics import METRIC_NAMES, NMA, metrics_from_accumulators  # noqa: F401
+from .records import BatchArrays, BatchOutputs
 from .status import LABELS
 
 @dataclass(frozen=True)
@@ -87,25 +87,6 @@ def simulate_batch(plants, controllers, settings: SimSettings | None = None, *,
         kernel = choose_kernel(len(args),
                                (settings or SimSettings()).duration, plant0, ctrl0)
     return run_prepared(args, parallel=parallel, threads=threads, kernel=kernel, lanes=lanes)
-
-
-class BatchArrays(NamedTuple):
-    """A batch's inputs as the batch kernels take them, in their order (one row per
-    variant; the scalars are the batch's own)."""
-
-    P: np.ndarray          # plant vectors (n, NP + model tail)
-    X0: np.ndarray         # initial states (n, nx)
-    CP: np.ndarray         # controller parameter vectors (n, ·)
-    CS0: np.ndarray        # controller initial states (n, ·)
-    T: float               # sample time [s]
-    n_ticks: int           # samples per run
-    NSUB: np.ndarray       # RK4 sub-steps per sample, per variant (n,)
-    div_angle: float       # divergence angle [rad] (sim.divergence_angle)
-    max_ev: int            # located events kept per sample (sim.max_events_per_tick)
-    SP: np.ndarray         # sensor parameter vectors (n, ·)
-    NOISE: np.ndarray      # Γ_l noise sequences (n, ·)
-    MC: np.ndarray         # metric configurations (n, NMC)
-    n_int: int             # internals the controller logs (≥ 1)
 
 
 @dataclass(frozen=True)
@@ -229,7 +210,7 @@ def run_prepared(batch: PreparedBatch, *, parallel: bool = True,
     # (each block writes only its own rows: the numbers do not depend on who ran it)
     chunk_before = numba.set_parallel_chunksize(1) if parallel else None
     try:
-        call_compiled(entry, *batch.arrays, MA, INFO, XEND, *extra)
+        call_compiled(entry, batch.arrays, BatchOutputs(MA, INFO, XEND), *extra)
     finally:
         if parallel:
             numba.set_parallel_chunksize(chunk_before)
@@ -304,9 +285,8 @@ def prepare_batch(plants, controllers, settings: SimSettings | None = None, *,
     MC = metric_configs(plants, P, controllers, names, settings, metric_windows)
     step = next(iter(steps))
     kernel_key = (model_of(P[0]).NAME, int(X0.shape[1]), *step_reference(step))
-    arrays = BatchArrays(P, X0, CP, CS0, float(T), int(n), NSUB,
-                         float(settings.divergence_angle), int(settings.max_events_per_tick),
-                         SP, NOISE, MC, max(1, len(names)))
+    arrays = BatchArrays(P, X0, CP, CS0, NSUB, SP, NOISE, MC, max(1, len(names)),
+                         *horizon_of(settings))
     return PreparedBatch(arrays=arrays, T=float(T), kernel_key=kernel_key)
 
 

@@ -44,6 +44,7 @@ from ._online_metrics import (
     metrics_reset,
     t_c_slot,
 )
+from .records import Horizon, RunEnd, RunInputs, RunOutputs, SampleContext
 from .result import Event, SimulationResult
 from .status import Status
 
@@ -162,7 +163,6 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     x0 = initial_state(p, initial)
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
-    T = settings.sample_time
     names = tuple(controller.internal_names) if compiled else stepper.internal_names
     # every entry read back is written first (rows up to the last logged sample, events up
     # to the count), so the logs need no zeroing: np.empty costs nothing for unused pages
@@ -182,9 +182,10 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
         kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
-        call_compiled(kernel.closed_loop, p, x0, cp, cs, T, n, nsub, settings.divergence_angle,
-                      settings.max_events_per_tick, sp, gl_noise, mc, ma, sig, internals, ev_t,
-                      ev_code, ev_x, True, info, x_end, every)
+        call_compiled(kernel.closed_loop, RunInputs(p, x0, cp, cs, nsub, sp, gl_noise, mc),
+                      horizon_of(settings),
+                      RunOutputs(sig, internals, every, ev_t, ev_code, ev_x, True, ma, info,
+                                 x_end))
     else:
         if compiled:
             stepper = controller.stepper(plant, settings)
@@ -195,8 +196,8 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
             advance_fn = CheckingIntegrator(p, rtol=checking_rtol).advance
         else:
             advance_fn = compiled_plant(p).advance
-        _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc,
-                     ma, sig, internals, ev_t, ev_code, ev_x, info, x_end)
+        _python_loop(p, x0, stepper, names, nsub, settings, advance_fn, sp, gl_noise, mc, ma,
+                     sig, internals, ev_t, ev_code, ev_x, info, x_end)
 
     return _make_result(sig, internals, names, ev_t, ev_code, ev_x, info, x_end, plant,
                         settings, controller, method, nsub, raise_on_failure, sensors, ma, p, mc)
@@ -257,11 +258,19 @@ def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
     return mc
 
 
-def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl_noise, mc, ma,
+def horizon_of(settings: SimSettings) -> Horizon:
+    """The kernels' :class:`~flexarm.sim.records.Horizon` of a run's settings."""
+    return Horizon(float(settings.sample_time), int(settings.n_ticks),
+                   float(settings.divergence_angle), int(settings.max_events_per_tick))
+
+
+def _python_loop(p, x0, stepper, names, nsub, settings, advance_fn, sp, gl_noise, mc, ma,
                  sig, internals, ev_t, ev_code, ev_x, info, x_end):
     """The kernel's loop in Python: the same per-sample pieces, any controller, any integrator
     (the compiled one of p's link model, or the checking path's)."""
     plant = compiled_plant(p)
+    horizon = horizon_of(settings)
+    T, n = horizon.T, horizon.n_ticks
     x = x0.copy()
     mode = np.zeros(2, dtype=np.int64)
     plant.initial_mode(x, p, mode)
@@ -271,6 +280,8 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
     ls = np.zeros(K.NLS)
     status, last = K.STATUS_COMPLETED, n
     row = np.zeros(internals.shape[0])
+    ctx = SampleContext(p, int(nsub), sp, gl_noise, y, ym, ls, sig, row, mc, ma, ev_t, ev_code,
+                        ev_x, n_ev)
     every = settings.log_every
     ls[K.LS_LOG_EVERY] = every
     metrics_reset(ma)
@@ -283,8 +294,7 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
             row[: len(names)] = np.asarray(stepper.internals)[: len(names)]
             if k % every == 0:
                 internals[:, k // every] = row
-        code, u, ua = K.tick_apply(k, n, T, u_new, x, y, p, sp, ls, settings.divergence_angle,
-                                 sig, row, mc, ma)
+        code, u, ua = K.tick_apply(k, u_new, x, y, horizon, ctx)
         if code == K.TICK_DIVERGED:
             status, last = K.STATUS_DIVERGED, k - 1
             break
@@ -299,7 +309,8 @@ def _python_loop(p, x0, stepper, names, T, n, nsub, settings, advance_fn, sp, gl
         if rc:
             status, last = K.STATUS_FAILED, k
             break
-    K.finish(info, x_end, status, last, n, n_ev, mode[MODE_CONTACT], mode[MODE_SLIP], x)
+    K.finish(info, x_end, RunEnd(status, last, int(mode[MODE_CONTACT]), int(mode[MODE_SLIP])), n,
+             n_ev, x)
 
 
 def _plant_state_sound(x_end: np.ndarray, settings: SimSettings) -> bool:
