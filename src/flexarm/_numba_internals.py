@@ -129,8 +129,8 @@ class CalleeDispatcher(CPUDispatcher):
             if options is None:  # rebuilt by numba (unpickled in another process)
                 options = {k: v for k, v in self.targetoptions.items()
                            if k not in CALLEE_OPTIONS and k != "nopython"}
-                options["cache"] = self._cache is not None and type(self._cache).__name__ \
-                    != "NullCache"
+                options["cache"] = self._cache is not None and not isinstance(
+                    self._cache, caching.NullCache)
             twin = numba.njit(**options)(g)
             self.__dict__["_python_twin"] = twin
         return twin

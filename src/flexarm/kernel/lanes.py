@@ -33,6 +33,18 @@ def float_count(t):
     return None
 
 
+def returned_type(fn, argtypes: tuple):
+    """The numba type compiled function ``fn`` returns for argument types ``argtypes``
+    (compiled, or loaded from the cache, for them), or None when it cannot be compiled for
+    them alone (a hook that needs more context)."""
+    try:
+        fn.compile(argtypes)
+    except Exception:
+        return None
+    return next((s.return_type for s in fn.nopython_signatures
+                 if tuple(s.args) == tuple(argtypes)), None)
+
+
 def _compile(name: str, args: str, lines: list[str]):
     namespace: dict = {}
     body = "".join(f"    {s}\n" for s in lines) or "    pass\n"

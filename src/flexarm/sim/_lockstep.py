@@ -66,7 +66,14 @@ from ._kernel import (
     tick_saturate,
 )
 from ..kernel.lanerow import flat_view, lane_row
-from ..kernel.lanes import float_count, float_slots, lane_get, lane_put, lane_select
+from ..kernel.lanes import (
+    float_count,
+    float_slots,
+    lane_get,
+    lane_put,
+    lane_select,
+    returned_type,
+)
 from ._online_metrics import NMA, NMC, metrics_events, metrics_reset, metrics_tick
 from .records import BlockScratch, LanePrototypes, RunEnd
 
@@ -437,27 +444,14 @@ def _ticks(b0, w, batch, out, block, protos):
             B[R_RUN * S + l] = 0.0
 
 
-def _constants_type():
-    """The numba type of the model's interval constants (its ``consts`` hook's result for a
-    plant-vector row), or None when it cannot be typed alone."""
-    sig = (types.float64[::1], types.float64)
-    try:
-        model.consts.compile(sig)
-    except Exception:  # pragma: no cover - a model whose consts needs more context
-        return None
-    for s in model.consts.nopython_signatures:
-        if tuple(s.args) == sig:
-            return s.return_type
-    return None  # pragma: no cover
-
-
 #: The sample loop of a block, compiled without reference counting when the model's
 #: constants are plain floats (nothing in it allocates then): every per-lane row it hands
 #: to the controller, the sensor and the metrics is a view, and counting references on
 #: each would cost more than the plant's vectorised sub-steps (measured: ≈ 0.1 µs per
 #: lane and sample). A model whose constants carry arrays (the beam) allocates them in
 #: the loop and keeps reference counting.
-NRT_FREE = _constants_type() is not None and float_count(_constants_type()) is not None
+_CONSTANTS = returned_type(model.consts, (types.float64[::1], types.float64))
+NRT_FREE = _CONSTANTS is not None and float_count(_CONSTANTS) is not None
 sample_end_lanes = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy",
                         lane_loop=True)(_sample_end_lanes)
 ticks = njit(cache=True, **nrt_option(not NRT_FREE), error_model="numpy", lane_loop=True)(

@@ -29,7 +29,7 @@ from numba import types
 
 from .._jit import njit
 from .._numba_internals import nrt_option
-from ..kernel.lanes import float_count
+from ..kernel.lanes import float_count, returned_type
 from ..plant.layout import EV_BREAKAWAY, Y_THM
 from ._kernel import LS_THM_PREV, TICK_CONTINUE, sense, tick_apply
 from ._online_metrics import metrics_events
@@ -42,24 +42,16 @@ from ..plant import _advance as plant
 model = plant.model
 
 
-def _returned(fn, sig):
-    """The numba type ``fn`` returns for argument types ``sig`` (compiled, or loaded from
-    the cache, for them)."""
-    fn.compile(sig)
-    return next(s.return_type for s in fn.nopython_signatures if tuple(s.args) == sig)
-
-
 def _plain_floats() -> bool:
     """Whether a sample of this model handles only floats besides the arrays it is passed:
     its interval constants, its state and its link outputs are tuples of float64 (the
     lumped model's; the beam's constants carry arrays)."""
-    try:
-        C = _returned(model.consts, (types.float64[::1], types.float64))
-        X = _returned(plant.load, (types.float64[::1],))
-        aux = _returned(model.link, (X, types.int64, C))
-    except Exception:  # a model whose hooks need more context: count references
+    C = returned_type(model.consts, (types.float64[::1], types.float64))
+    X = returned_type(plant.load, (types.float64[::1],))
+    if C is None or X is None:  # a model whose hooks need more context: count references
         return False
-    return all(float_count(t) is not None for t in (C, X, aux))
+    aux = returned_type(model.link, (X, types.int64, C))
+    return all(t is not None and float_count(t) is not None for t in (C, X, aux))
 
 
 #: The two halves are compiled functions of their own, shared by every controller's loop
