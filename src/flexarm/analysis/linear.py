@@ -275,8 +275,8 @@ def step_comparison(plant, *, contact: bool, u0: float, du: float, t_step: float
     """
     import control
 
-    from ..params import SimSettings
-    from ..sim.engine import simulate
+    from ..params import SimSettings  # deferred: pydantic
+    from ..sim.engine import simulate  # deferred: numba
 
     settings = SimSettings(sample_time=sample_time, duration=duration)
     runs = [simulate(plant, _HeldSteps(u0, d, t_step), settings, initial=initial,

@@ -41,6 +41,7 @@ from ..plant.layout import (
     P_V,
     P_VE,
 )
+from ..plant.model import plant_vector
 
 OUTPUTS = ("motor_angle", "tip_angle", "contact_angle", "contact_force")
 
@@ -54,8 +55,6 @@ def state_names(p: np.ndarray) -> tuple[str, ...]:
 def beam_matrices(plant, contact: bool, motor: str = "slip"):
     """(A, B, C, D) of the beam link; states :func:`state_names`, inputs (u, Γ_F) when the
     motor slips (``motor="held"``: the states without θm, θ̇m, input θm), :data:`OUTPUTS`."""
-    from ..plant.model import plant_vector
-
     if plant.link_model != "beam":
         raise ParameterError(f"plant.link_model = {plant.link_model!r}: beam_matrices needs "
                              "the beam link ('beam'); flexarm.analysis.linear has the lumped")
@@ -113,8 +112,6 @@ def beam_matrices(plant, contact: bool, motor: str = "slip"):
 def beam_model(plant, contact: bool, motor: str = "slip"):
     """The beam's mode as a python-control ``StateSpace`` with named signals."""
     import control
-
-    from ..plant.model import plant_vector
 
     A, B, C, D = beam_matrices(plant, contact, motor)
     names = state_names(plant_vector(plant))

@@ -35,7 +35,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..control.trajectory import evaluate
 from ..errors import ParameterError
+from ..sim import _online_metrics as om
 from ..sim._online_metrics import LAMBDA_SETTLE_TOL  # noqa: F401  (|λ̂ − λ| ≤ it: settled)
 
 #: Table III of the paper, read as (e_p [deg], e_f [N], RMSE, RMSV [V]) as spec §6 says
@@ -116,7 +118,6 @@ def _desired_angle(result) -> np.ndarray:
             "paper_metrics: the result has no internal 'theta_d' and its controller "
             f"({type(result.controller).__name__}) has no 'trajectory' to evaluate θd from"
         )
-    from ..control.trajectory import evaluate
 
     return evaluate(spec, result.t)[0]
 
@@ -148,7 +149,6 @@ def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: floa
         float(t[1] - t[0]) if t.size > 1 else float("nan"))
     if t_f is None:
         t_f = float(settings.duration) if settings is not None else float(t[-1])
-    from ..sim import _online_metrics as om
 
     follow = t_c == om.T_C_CONTACT
     for name, value in ((("t_p", t_p), ("t_f", t_f)) if follow
@@ -167,7 +167,7 @@ def paper_metrics(result, *, t_c: float | str = 3.0, t_p: float = 4.5, t_f: floa
                                  f"({type(result.controller).__name__}) has none")
     F_d = float(desired_force)
 
-    from ..sim.engine import event_arrays
+    from ..sim.engine import event_arrays  # deferred: numba
 
     if not math.isfinite(T):
         raise ParameterError("paper_metrics: the sample time is unknown (one sample, no "
@@ -200,8 +200,6 @@ def _from_kernel(result, mc: np.ndarray, T: float) -> PaperMetrics:
     """The metrics of a run whose trace keeps every k-th sample (``sim.log_every`` = k > 1):
     the kernel accumulated them over every sample, with its windows; other windows would
     need the samples the trace dropped, so they are refused."""
-    from ..sim import _online_metrics as om
-
     ma = getattr(result, "kernel_metrics", None)
     used = getattr(result, "kernel_metric_config", None)
     slots = [om.M_TC, om.M_TP, om.M_TF, om.M_FD, om.M_TLAST]

@@ -220,7 +220,7 @@ def stability_report(result, *, t_start: float, t_end: float | None = None,
 def scenario_stability(s, *, t_start: float | None = None, result=None):
     """Run scenario ``s`` (unless ``result`` is given) and report; t_start defaults to t_p."""
     if result is None:
-        from ..sim.run import run_scenario
+        from ..sim.run import run_scenario  # deferred: numba
 
         result = run_scenario(s)
     start = s.metrics.t_p if t_start is None else t_start

@@ -77,8 +77,8 @@ class StabilityMap:
 def stability_map(s, x: str = "J", y: str = "v", *, x_factors, y_factors, gains=None,
                   threads: int | None = None) -> StabilityMap:
     """Sweep scenario ``s`` over (x, y) factors; see the module docstring."""
-    from ..sim.run import run_scenario
-    from ..sim.batch import simulate_batch
+    from ..sim.run import run_scenario  # deferred: numba
+    from ..sim.batch import simulate_batch  # deferred: numba
 
     xf, yf = np.asarray(x_factors, float), np.asarray(y_factors, float)
     if x == y or xf.ndim != 1 or yf.ndim != 1 or xf.size < 2 or yf.size < 2:

@@ -212,7 +212,7 @@ def run_verdict(scenario, result, metrics=None) -> Verdict:
     """Verdicts of one run: the force over the last second of the run, from the metrics'
     ``force_error_last_max_N`` (the kernel's accumulator, the same one studies read)."""
     if metrics is None:
-        from .metrics import scenario_metrics
+        from .metrics import scenario_metrics  # deferred: numba
 
         metrics = scenario_metrics(scenario, result)
     m = metrics.to_dict() if hasattr(metrics, "to_dict") else dict(metrics)

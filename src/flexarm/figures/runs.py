@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_write
+from ..control.registry import name_of
+from ..errors import ParameterError
 from ..params import DEG_PER_RAD
 
 __all__ = ["RunView", "fig7", "fig8", "fig9", "fig10", "fig11", "fig12", "fig13", "fig14",
@@ -62,9 +64,6 @@ def _distinct(values) -> list:
 
 
 def _controller_kind(controller) -> str:
-    from ..control.registry import name_of
-    from ..errors import ParameterError
-
     try:
         return name_of(type(controller))
     except ParameterError:  # an unregistered class: its own name
@@ -127,7 +126,7 @@ def _desired_angle(result) -> np.ndarray:
     try:
         return np.asarray(result["theta_d"])
     except KeyError:
-        from ..control.trajectory import evaluate
+        from ..control.trajectory import evaluate  # deferred: numba
 
         return evaluate(result.controller.trajectory, result.t)[0]
 

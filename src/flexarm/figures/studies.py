@@ -142,7 +142,7 @@ def sweep_figure(table, keys: Sequence[str], metric: str, *, mode: str = "grid",
                  base=None, title: str = ""):
     """The metric of a sweep over its keys (see the module's table); ``base``: the base
     scenario, for the stamp (and the base values of a one-at-a-time sweep)."""
-    from .runs import stamp
+    from .runs import stamp  # deferred: pydantic
 
     failed = failed_runs(table)
     keys = list(keys)
@@ -173,7 +173,7 @@ def sweep_figure(table, keys: Sequence[str], metric: str, *, mode: str = "grid",
 def mc_figure(table, metric: str, *, base=None, title: str = ""):
     """Histogram and empirical CDF of ``metric`` over the completed runs of a Monte Carlo;
     runs whose task failed in red (a histogram of their own, ticks under the ECDF)."""
-    from .runs import stamp
+    from .runs import stamp  # deferred: pydantic
 
     failed = failed_runs(table)
     values = table[metric].to_numpy(dtype=float)

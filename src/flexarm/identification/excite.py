@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_write
 from ..errors import ParameterError
 
 __all__ = ["KINDS", "Excitation", "excitation", "excite", "measured_signals", "write_input"]
@@ -93,10 +94,10 @@ def excite(scenario, kind: str = "prbs", *, amplitude: float = 3.0, offset: floa
     The defaults (±3 V around +1 V, 0.2 s per level) take the paper's arm into its surface
     for about a third of the time and out again; for another arm, check the contact share
     it reports (``result.signals["contact"]``) and the angles."""
-    from ..control.replay import VoltageReplay
-    from ..io.scenario import scenario_of
-    from ..params import SimSettings
-    from ..sim.engine import simulate
+    from ..control.replay import VoltageReplay  # deferred: numba
+    from ..io.scenario import scenario_of  # deferred: numba
+    from ..params import SimSettings  # deferred: pydantic
+    from ..sim.engine import simulate  # deferred: numba
 
     s = scenario_of(scenario, overrides)
     T = s.sim.sample_time
@@ -135,7 +136,7 @@ def measured_signals(result, sensors) -> dict[str, np.ndarray]:
     """The logged signals as a rig measures them under ``sensors`` (SensorParams): θm
     quantised by the encoder, θ̇m true or by backward difference, Γ_l with its offset and
     white noise (the engine's seeded sequence); θt and F_e as simulated."""
-    from ..sim.engine import sensor_vectors
+    from ..sim.engine import sensor_vectors  # deferred: numba
 
     sig = result.signals
     T = result.settings.sample_time
@@ -160,8 +161,6 @@ def measured_signals(result, sensors) -> dict[str, np.ndarray]:
 def write_input(path, t, voltage) -> Path:
     """The input as CSV a rig can play: ``time [s]``, ``voltage [V]``, atomically."""
     import pandas as pd
-
-    from .._atomic import atomic_write
 
     frame = pd.DataFrame({"time [s]": np.asarray(t, dtype=float),
                           "voltage [V]": np.asarray(voltage, dtype=float)})

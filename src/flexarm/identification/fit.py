@@ -44,7 +44,9 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_write
 from ..errors import ParameterError
+from ..io.results import write_text
 from .log import MEASURED, ExperimentLog, read_log
 
 __all__ = ["IdentifiabilityError", "Identification", "identify", "parse_parameter",
@@ -151,7 +153,7 @@ def _parameters(plant, params) -> list[_Parameter]:
 def _with_values(plant, params: Sequence[_Parameter], values) -> Any:
     """``plant`` with each parameter's value set (validated: a bad value is a
     ParameterError naming the key)."""
-    from ..params import PlantParams
+    from ..params import PlantParams  # deferred: pydantic
 
     table = plant.model_dump()
     for p, v in zip(params, values, strict=True):
@@ -258,8 +260,8 @@ class _Model:
     """The log's simulation at θ = z·θ₀, and its scaled residuals."""
 
     def __init__(self, s, log: ExperimentLog, params, signals, sigma, weights):
-        from ..control.replay import VoltageReplay
-        from ..params import InitialState
+        from ..control.replay import VoltageReplay  # deferred: numba
+        from ..params import InitialState  # deferred: pydantic
 
         self.s, self.log, self.params, self.signals = s, log, params, tuple(signals)
         self.start = np.array([p.start for p in params])
@@ -286,14 +288,14 @@ class _Model:
 
     def set_horizon(self, n: int) -> None:
         """Fit the first ``n`` samples of the log (the continuation's stages)."""
-        from ..params import SimSettings
+        from ..params import SimSettings  # deferred: pydantic
 
         self.horizon = int(n)
         self.settings = SimSettings(
             **{**self._sim_settings, "duration": (self.horizon - 1) * self.log.sample_time})
 
     def simulate(self, z) -> dict[str, np.ndarray]:
-        from ..sim.engine import simulate
+        from ..sim.engine import simulate  # deferred: numba
 
         plant = _with_values(self.s.plant, self.params, np.asarray(z) * self.start)
         with self._count:
@@ -410,8 +412,7 @@ def identify(log, scenario, params, *, signals: Sequence[str] | None = None,
     from scipy.optimize import least_squares
     from scipy.special import stdtrit  # Student's t quantile (scipy.stats imports in ~1 s)
 
-    from ..io.scenario import apply_overrides
-    from ..io.scenario import scenario_of
+    from ..io.scenario import apply_overrides, scenario_of  # deferred: numba
 
     t0 = time.perf_counter()
     if not isinstance(log, ExperimentLog):
@@ -555,10 +556,8 @@ def write_identification(ident: Identification, directory) -> list[Path]:
 
     import pandas as pd
 
-    from .._atomic import atomic_write
-    from ..io.results import write_text
-    from ..io.scenario import scenario_to_toml
-    from ..figures.runs import save_figures
+    from ..io.scenario import scenario_to_toml  # deferred: numba
+    from ..figures.runs import save_figures  # deferred: pydantic
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)

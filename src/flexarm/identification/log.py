@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .._atomic import atomic_write
 from ..errors import ParameterError
+from ..io.results import read_run
 
 __all__ = ["MEASURED", "MIN_SAMPLES", "ExperimentLog", "read_log", "write_log"]
 
@@ -181,8 +183,6 @@ def _assemble(source: str, columns: dict, row_offset: int) -> ExperimentLog:
 
 
 def _read_result(path: Path) -> ExperimentLog:
-    from ..io.results import read_run
-
     ds = read_run(path)
     columns = {"time": np.asarray(ds["time"].values, dtype=float)}
     if "applied_voltage" in ds:
@@ -196,8 +196,6 @@ def _read_result(path: Path) -> ExperimentLog:
 def write_log(path, t, voltage, signals: dict) -> Path:
     """Write a log as CSV (``time [s]``, ``voltage [V]``, then ``name [unit]``), atomically."""
     import pandas as pd
-
-    from .._atomic import atomic_write
 
     frame = pd.DataFrame({"time [s]": np.asarray(t, dtype=float),
                           "voltage [V]": np.asarray(voltage, dtype=float)})

@@ -29,6 +29,8 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from ..errors import ParameterError
+
 __all__ = [
     "DESIGN",
     "UNREAD_NOMINAL",
@@ -120,8 +122,6 @@ def expand_design(parsed: list[tuple[list[str], Any, str]]) -> list[tuple[list[s
     for path, value, item in parsed:
         if path and path[0] == DESIGN:
             if len(path) < 2:
-                from ..errors import ParameterError
-
                 raise ParameterError(f"--set {item!r}: design.X needs a plant key, e.g. "
                                      "design.environment.surface_angle_deg=20")
             out.append((["plant", *path[1:]], value, item))

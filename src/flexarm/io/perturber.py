@@ -24,6 +24,9 @@ import numpy as np
 from .._validation import Frozen
 from ..errors import ParameterError
 from ..params import PlantParams
+from ..plant.layout import COMMON_SLOTS
+from ..plant.model import model_named, plant_vector
+from .resolve import _parse_literal
 from .schema import initial_contact_problem
 from .design import UNREAD_NOMINAL
 from .scenario import apply_overrides
@@ -62,7 +65,6 @@ def _float_literal(raw: str, item: str):
     without parsing a TOML document when the text is a plain decimal float)."""
     if _TOML_FLOAT.fullmatch(raw):
         return float(raw)
-    from .resolve import _parse_literal
 
     return _parse_literal(raw, item)
 
@@ -114,9 +116,6 @@ class Perturber:
         on the first sample, the vectors are None (made one by one) when a model builds
         them otherwise or a changed section is not of the common slots.
         """
-        from ..plant.layout import COMMON_SLOTS
-        from ..plant.model import model_named, plant_vector
-
         self._prepare()
         template = self._template
         plant = template.plant

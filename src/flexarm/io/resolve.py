@@ -13,6 +13,8 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from .._validation import _HINTS
+from ..control.registry import controller_class
+from ..control.task import ForceTask
 from ..errors import ParameterError
 from ..params import (
     DEG_PER_RAD,
@@ -332,9 +334,6 @@ def _task_of(s, kind) -> dict:
     """The task the scenario sets (F_d, θd(t): ``flexarm.control.task.ForceTask``'s fields),
     for the controller ``kind`` that replaces its own: the fields that controller has too.
     Switching the controller keeps the task; everything else takes the new one's defaults."""
-    from ..control.registry import controller_class
-    from ..control.task import ForceTask
-
     if not isinstance(kind, str):  # not a name: scenario_from_dict says so
         return {}
     try:

@@ -33,6 +33,7 @@ from importlib.metadata import version as _dist_version
 from pathlib import Path
 
 from .._atomic import atomic_write, write_bytes
+from ..analysis.verdict import run_verdict
 from ..errors import ParameterError
 
 __all__ = [
@@ -79,7 +80,7 @@ def _command_line() -> str:
 
 def provenance(scenario, result=None, *, command: str | None = None) -> dict[str, str | int]:
     """Global attributes recording where a run came from (all values str or int)."""
-    from .scenario import scenario_to_toml
+    from .scenario import scenario_to_toml  # deferred: numba
 
     v = versions()
     attrs: dict[str, str | int] = {
@@ -102,7 +103,6 @@ def provenance(scenario, result=None, *, command: str | None = None) -> dict[str
         attrs.update(method=result.method, substeps=int(result.substeps),
                      status=result.status, message=result.message,
                      events_lost=int(result.events_lost))
-        from ..analysis.verdict import run_verdict
 
         verdict = run_verdict(scenario, result)
         attrs.update(task="done" if verdict.passed else "failed",
@@ -201,7 +201,7 @@ def scenario_of(ds, *, source: str = "result file"):
     """The :class:`~flexarm.io.scenario.Scenario` recorded in a result dataset."""
     import tomllib
 
-    from .scenario import scenario_from_dict
+    from .scenario import scenario_from_dict  # deferred: numba
 
     try:
         data = tomllib.loads(ds.attrs["scenario_toml"])
@@ -245,7 +245,7 @@ def _difference(name: str, old, new) -> str | None:
 
 def replay(path) -> ReplayReport:
     """Rerun the run recorded in ``path`` and compare every variable exactly."""
-    from .scenario import run_scenario
+    from .scenario import run_scenario  # deferred: numba
 
     ds = read_run(path)
     scenario = scenario_of(ds, source=str(path))

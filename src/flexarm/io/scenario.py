@@ -78,6 +78,7 @@ from typing import Any
 import numpy as np
 
 
+from .. import __version__
 from ..analysis.metrics import scenario_metrics
 from ..errors import ParameterError
 from ..sim.run import build, run_options, run_scenario
@@ -186,8 +187,6 @@ def scenario_to_toml(s: Scenario) -> str:
 def run_summary(s, result, metrics, verdict) -> dict:
     """The record of one run: ``flexarm run --json``'s object (metrics, message, the
     scenario's λ, observer and F_d, the verdict as a dict, the flexarm version)."""
-    from .. import __version__
-
     return {
         "scenario": s.name, **metrics.to_dict(), "message": result.message,
         "contact_ratio": s.plant.environment.contact_ratio,

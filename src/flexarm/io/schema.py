@@ -12,6 +12,7 @@ from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .._validation import Frozen
 from ..control.apidsmc import APIDSMC
+from ..control.base import CompiledController
 from ..control.registry import controller_class, name_of
 from ..errors import ParameterError
 from ..params import (
@@ -21,6 +22,7 @@ from ..params import (
     SensorParams,
     SimSettings,
 )
+from ..plant.lumped import free_shape_angle
 from .design import mismatch
 
 
@@ -65,8 +67,6 @@ def initial_contact_problem(plant, initial) -> str:
     or inside the surface has no first contact to time, no impact, and a force from a
     surface it was put into; ``flexarm.sim.engine.simulate`` still takes such a state."""
     import math
-
-    from ..plant.lumped import free_shape_angle
 
     lam = plant.environment.contact_ratio
     the = plant.environment.surface_angle
@@ -209,8 +209,6 @@ DEFAULT_CONTROLLER = "apidsmc"
 
 def _controller_cls(table: dict):
     """The controller class a ``[controller]`` table names (``kind``, default apidsmc)."""
-    from ..control.base import CompiledController
-
     kind = table.get("kind", DEFAULT_CONTROLLER)
     if not isinstance(kind, str):
         raise ParameterError(f"controller.kind = {kind!r}: a controller name, e.g. 'apidsmc'")
