@@ -170,7 +170,7 @@ def test_infeasible_trials_keep_a_slope(base, monkeypatch):
         runner.Variant(overrides=()) for _ in range(3)))
     scores = []
     for errors in ([0.0, -100.0, 0.0], [0.0, -100.0, -100.0], [2.0, -100.0, -100.0]):
-        monkeypatch.setattr(runner, "run_chunk", fake(errors))
+        monkeypatch.setattr(study_mod, "run_chunk", fake(errors))  # where evaluate looks it up
         r = evaluate(p, {"controller.k_s": 0.1})
         assert not r["feasible"] and r["value"] > PENALTY
         scores.append(r["value"])
@@ -180,11 +180,9 @@ def test_infeasible_trials_keep_a_slope(base, monkeypatch):
 def test_no_worse_than_baseline_runs_it_in_the_same_batch(base, monkeypatch):
     """--no-worse: the scenario's own gains run as the last run of every trial's batch; its
     nominal metrics are the limits (trial 0 meets them with equality, bit for bit)."""
-    from flexarm.studies import runner
-
     seen = []
-    real = runner.run_chunk
-    monkeypatch.setattr(runner, "run_chunk",
+    real = study_mod.run_chunk
+    monkeypatch.setattr(study_mod, "run_chunk",
                         lambda s, v, *a, **k: seen.append(len(v)) or real(s, v, *a, **k))
     keys = ("e_p_deg", "rmsv_V")
     pr = problem(base, no_worse=keys)

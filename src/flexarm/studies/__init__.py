@@ -18,15 +18,15 @@ __all__ = ["PAPER_STUDIES", "mc_plan", "replay_sample", "run_paper_study", "run_
 
 def __getattr__(name):
     if name in ("PAPER_STUDIES", "run_paper_study"):
-        from . import paper
+        from . import paper  # deferred: numba
         return getattr(paper, name)
     if name in ("mc_plan", "replay_sample"):
-        from . import montecarlo
+        from . import montecarlo  # deferred: numba
         return getattr(montecarlo, name)
     if name == "sweep_plan":
-        from .sweep import sweep_plan
+        from .sweep import sweep_plan  # deferred: numba
         return sweep_plan
     if name == "run_plan":
-        from .runner import run_plan
+        from .runner import run_plan  # deferred: numpy
         return run_plan
     raise AttributeError(f"module 'flexarm.studies' has no attribute {name!r}")

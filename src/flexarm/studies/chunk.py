@@ -10,7 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics, verdict_passes
 from ..errors import ParameterError
+from ..sim.cost import check_log_memory
 
 from .plan import (
     TRACE_INTERNALS,
@@ -92,10 +94,10 @@ def prepare_chunk(base, variants: Sequence[Variant], start: int) -> ChunkWork:
     the same plant numbers are perturbed together (:meth:`Perturber.plant_rows
     <flexarm.io.perturber.Perturber.plant_rows>`, their plant vectors made from the base's);
     any other, and every invalid one, through :class:`~flexarm.io.perturber.Perturber`."""
-    from ..io.perturber import Perturber
-    from ..plant.model import plant_vector
-    from ..sim.batch import prepare_batch
-    from ..sim.engine import substep_counts
+    from ..io.perturber import Perturber  # deferred: numba
+    from ..plant.model import plant_vector  # deferred: numba
+    from ..sim.batch import prepare_batch  # deferred: numba
+    from ..sim.engine import substep_counts  # deferred: numba
 
     n = len(variants)
     scenarios: list = [None] * n
@@ -151,7 +153,7 @@ def _plant_number_rows(variants):
     (:func:`~flexarm.io.perturber.plant_fields`), grouped by the fields they set: a block
     of Monte Carlo samples gives its draws as they are; other variants' overrides are read
     as :class:`~flexarm.io.perturber.Perturber` reads them."""
-    from ..io.perturber import Perturber, plant_fields
+    from ..io.perturber import Perturber, plant_fields  # deferred: numba
 
     numbers = getattr(variants, "plant_numbers", None)
     if numbers is not None:  # a block of samples made as columns
@@ -177,7 +179,7 @@ def run_kernels(work: ChunkWork, *, parallel: bool = True, threads: int | None =
                 kernel: str = "auto") -> list:
     """The compiled half of a chunk: one :class:`~flexarm.sim.batch.BatchResult` per group
     of runs that share their settings."""
-    from ..sim.batch import choose_kernel, run_prepared
+    from ..sim.batch import choose_kernel, run_prepared  # deferred: numba
 
     results = []
     for idx, prepared in work.batches:
@@ -192,7 +194,7 @@ def run_kernels(work: ChunkWork, *, parallel: bool = True, threads: int | None =
 
 def chunk_table(work: ChunkWork, results: Sequence) -> Any:
     """The chunk's rows from its kernels' results (invalid rows with their messages)."""
-    from ..sim.batch import METRIC_NAMES
+    from ..sim.batch import METRIC_NAMES  # deferred: numba
 
     n = len(work.variants)
     metrics = {k: np.full(n, np.nan) for k in METRIC_NAMES}
@@ -288,8 +290,6 @@ def _verdict_columns(scenarios, metrics, status) -> dict:
     judged alone for the text of its failures."""
     import pandas as pd
 
-    from ..analysis.verdict import VERDICT_COLUMNS, verdict_from_metrics, verdict_passes
-
     n = len(scenarios)
     out = {c: np.zeros(n, dtype=bool) for c in VERDICT_COLUMNS}
     failures = np.full(n, "invalid", dtype=object)
@@ -317,9 +317,7 @@ def chunk_traces(scenarios, start: int):
     """Full traces of the valid runs of a chunk (single runs of the compiled kernel)."""
     import xarray as xr
 
-    from ..io.scenario import run_scenario
-
-    from ..sim.cost import check_log_memory
+    from ..io.scenario import run_scenario  # deferred: numba
 
     valid = [s for s in scenarios if s is not None]
     if valid:  # the chunk's traces are held together: refuse before running any
@@ -342,7 +340,7 @@ def chunk_traces(scenarios, start: int):
             data.setdefault(name, []).append(col)
     if not runs:
         return None
-    from ..sim._kernel import SIGNALS
+    from ..sim._kernel import SIGNALS  # deferred: numba
 
     units = {n: u for n, u, _ in SIGNALS}
     units.update({"theta_d": "rad", "sigma": "rad/s", "lambda_hat": "1"})

@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.perturber import perturb
 from .plan import LazyVariants
 from .runner import StudyPlan, Variant, run_chunk
 from ..io.scenario import format_value
@@ -321,7 +322,6 @@ def mc_plan(base, dists: list[Distribution] | list[str], *, samples: int, seed: 
     for key, b in bases.items():
         if isinstance(b, bool) or not isinstance(b, (int, float)):
             raise ParameterError(f"--dist {key}: the base value {b!r} is not a number")
-    from ..io.perturber import perturb
 
     perturb(base, [f"{k}={format_value(float(b))}" for k, b in bases.items()])
     config = {"distributions": [d.describe() for d in dists], "samples": int(samples),

@@ -41,9 +41,11 @@ import numpy as np
 
 from ..analysis.claims import Claim, StudyReport
 from ..errors import ParameterError
+from ..figures import runs as plots
+from ..figures.studies import failed_runs
 from ..params import DEG_PER_RAD
 from .runner import StudyPlan, Variant, run_plan
-from ..io.scenario import format_value
+from ..io.scenario import apply_overrides, format_value, load_scenario
 from .sweep import base_value
 
 __all__ = ["PAPER_STUDIES", "PaperStudy", "paper_plan", "run_paper_study"]
@@ -92,8 +94,6 @@ PAPER_STUDIES: dict[str, PaperStudy] = {
 
 
 def _base(duration: float | None, sets=(), scenario=None):
-    from ..io.scenario import apply_overrides, load_scenario
-
     base = load_scenario(BASE_SCENARIO if scenario is None else scenario)
     if sets:  # as `flexarm run --set`: the design (plant and controller's model) changes
         base = apply_overrides(base, list(sets))
@@ -445,9 +445,6 @@ def _claims(study: PaperStudy, table) -> tuple[list[Claim], list[str]]:
 # --------------------------------------------------------------------------- figures
 def _figures(study: PaperStudy, table, traces, base=None) -> dict:
     """The study's paper figure from its traces: failed runs dash-dotted, stamped with ``base``."""
-    from ..figures import runs as plots
-    from ..figures.studies import failed_runs
-
     if traces is None:
         return {}
     fn = getattr(plots, study.figure)

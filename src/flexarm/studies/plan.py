@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 
+from .. import __version__
 from ..errors import ParameterError
 from ..io.design import controller_model
 from .summary import STATUSES, summarize  # noqa: F401  (STATUSES re-exported)
@@ -155,8 +156,7 @@ class StudyPlan:
 
     def key(self) -> str:
         """Hash of everything that determines the results and the file layout."""
-        from .. import __version__
-        from ..io.scenario import scenario_to_toml
+        from ..io.scenario import scenario_to_toml  # deferred: numba
 
         h = hashlib.sha256()
         head = {"kind": self.kind, "name": self.name, "chunk_size": self.chunk_size,

@@ -44,10 +44,12 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_write
+from .. import __version__
+from .._atomic import atomic_write, write_bytes
 from ..errors import ParameterError
 
 from .chunk import chunk_table, chunk_traces, prepare_chunk, run_chunk, run_kernels
+from .lock import study_lock
 from .plan import (  # noqa: F401
     MANIFEST,
     STATUSES,
@@ -155,8 +157,7 @@ class _Progress:
             self._p.stop()
 
 def _manifest(plan: StudyPlan, key: str) -> dict:
-    from .. import __version__
-    from ..io.scenario import scenario_to_toml
+    from ..io.scenario import scenario_to_toml  # deferred: numba
 
     return {"key": key, "code": _code_hash(), "kind": plan.kind, "name": plan.name,
             "n_runs": len(plan.variants),
@@ -167,7 +168,7 @@ def _manifest(plan: StudyPlan, key: str) -> dict:
 
 def _code_hash() -> str:
     """Hash of flexarm's sources (the one naming the numba cache): the code that ran."""
-    from .._jit import source_hash
+    from .._jit import source_hash  # deferred: numba
 
     return source_hash()
 
@@ -216,8 +217,6 @@ def _sha256(data: bytes) -> str:
 def _write_part(directory: Path, i: int, start: int, df, tr) -> None:
     """The chunk's traces, its record, then its part file (whose presence marks it whole)."""
     import io
-
-    from .._atomic import write_bytes
 
     pq, nc = _part_paths(directory, i)
     record = {"rows": len(df), "first_run": start, "columns": _schema(df)}
@@ -338,8 +337,6 @@ def check_workers(client) -> None:
     compiled cache, :func:`flexarm._jit.source_hash`; an edited checkout keeps its version
     number). A study never mixes rows of two codes, and a worker without flexarm is named
     here, not in a pickling traceback of the first chunk."""
-    from .. import __version__
-
     try:
         client.wait_for_workers(1, timeout=WORKER_WAIT)
     except (TimeoutError, OSError) as exc:
@@ -406,7 +403,6 @@ def run_plan(plan: StudyPlan, *, directory=None, workers: int | None = None,
     try:
         if directory is None:
             return _run(plan, key, directory, workers, client, progress, pd)
-        from .lock import study_lock
 
         with study_lock(directory):  # one process per study directory
             return _run(plan, key, directory, workers, client, progress, pd)
@@ -418,7 +414,7 @@ def plan_kernel(plan: StudyPlan) -> str:
     """The batch kernel of every chunk of ``plan``, chosen once for the whole study
     (:func:`flexarm.sim.batch.choose_kernel`: a chunk alone is too small to repay the
     lockstep kernel's compilation, the study may be large enough)."""
-    from ..sim.batch import choose_kernel
+    from ..sim.batch import choose_kernel  # deferred: numba
 
     b = plan.base
     try:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.verdict import summary_fractions
 from ..errors import ParameterError
 from ..sim.status import Status
 
@@ -51,7 +52,6 @@ def summarize(table, *, metrics: Sequence[str] = SUMMARY_METRICS, worst_by: str 
                     "min": float(v.min()), "p5": float(q[0]), "median": float(q[1]),
                     "p95": float(q[2]), "max": float(v.max()), "n": int(v.size)}
     out["metrics"] = stats
-    from ..analysis.verdict import summary_fractions
 
     # fraction of all runs passing each task verdict (invalid and failed runs count as failed)
     out["verdicts"] = summary_fractions(table)

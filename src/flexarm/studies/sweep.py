@@ -26,7 +26,9 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.perturber import perturb
 from ..io.scenario import format_value
+from ..params import DEG_PER_RAD
 from .runner import StudyPlan, Variant
 
 __all__ = ["MAX_RUNS", "Axis", "base_value", "parse_axis", "sweep_plan"]
@@ -44,8 +46,6 @@ def base_value(scenario, key: str):
     sets it for the plant and the controller's model together); a ``_deg`` suffix gives
     degrees.
     """
-    from ..params import DEG_PER_RAD
-
     path = key.split(".")
     deg = path[-1].endswith("_deg")
     if deg:
@@ -178,7 +178,6 @@ def sweep_plan(base, axes: list[Axis] | list[str], *, mode: Literal["grid", "oat
             f"sweep: the {mode} has {n_runs:.3g} runs ({how}), more than the limit of "
             f"{MAX_RUNS} runs; give fewer values per axis, fewer axes, or --oat (one at a "
             "time)")
-    from ..io.perturber import perturb
 
     bases = {a.key: base_value(base, a.key) for a in axes}
     # the keys are checked by setting each to its own base value (values are checked per run)

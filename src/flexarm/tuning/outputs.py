@@ -15,6 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .._atomic import atomic_write
+from ..io.results import write_text
+
 __all__ = ["best_scenario", "summary", "trials_table", "write_outputs"]
 
 
@@ -104,8 +107,7 @@ def trials_table(problem, trials):
 
 
 def best_scenario(problem, trials):
-    from ..io.scenario import apply_overrides
-    from ..io.scenario import format_value
+    from ..io.scenario import apply_overrides, format_value  # deferred: numba
 
     best = _best(trials)
     if best is None:
@@ -167,10 +169,8 @@ def pareto_figure(df):
 
 def write_outputs(problem, trials, directory) -> list[Path]:
     """Write best.toml, trials.parquet, tune.json and the two figures; returns the paths."""
-    from ..io.results import write_text
-    from ..io.scenario import scenario_to_toml
-    from ..figures.runs import save_figures
-    from .._atomic import atomic_write
+    from ..io.scenario import scenario_to_toml  # deferred: numba
+    from ..figures.runs import save_figures  # deferred: pydantic
 
     out = Path(directory)
     df = trials_table(problem, trials)

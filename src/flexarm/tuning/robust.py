@@ -80,9 +80,9 @@ def aggregate(values, how: str) -> float:
 
 def corner_variants(base, names) -> list[Variant]:
     """The perturbed runs (not the unperturbed one) of the named paper studies on ``base``."""
-    from ..studies.paper import PAPER_STUDIES
-    from ..io.scenario import format_value
-    from ..studies.sweep import base_value
+    from ..studies.paper import PAPER_STUDIES  # deferred: numba
+    from ..io.scenario import format_value  # deferred: numba
+    from ..studies.sweep import base_value  # deferred: numba
 
     out: list[Variant] = []
     seen: dict[tuple, int] = {}
@@ -138,7 +138,7 @@ def uncertainty_set(base, *, dists=(), samples: int | None = None, seed: int = 0
         samples = DEFAULT_ROBUST_SAMPLES if samples is None else samples
         if samples < 1:
             raise ParameterError(f"--robust-samples {samples}: valid range ≥ 1 with --dist")
-        from ..studies.montecarlo import mc_plan
+        from ..studies.montecarlo import mc_plan  # deferred: numba
 
         variants += list(mc_plan(base, list(dists), samples=samples, seed=seed).variants)
     elif samples:

@@ -55,7 +55,7 @@ class Param:
 
 
 def _literal(v) -> str:
-    from ..io.scenario import format_value
+    from ..io.scenario import format_value  # deferred: numba
 
     return format_value(v)
 
@@ -117,8 +117,8 @@ def parse_param(text: str) -> Param:
 def check_space(base, params: list[Param]) -> dict[str, Any]:
     """Check every key on the scenario ``base`` (exists, accepts the bounds); returns the
     base values (the scenario's own gains, the first trial), clipped into the space."""
-    from ..io.scenario import apply_overrides
-    from ..studies.sweep import base_value
+    from ..io.scenario import apply_overrides  # deferred: numba
+    from ..studies.sweep import base_value  # deferred: numba
 
     if not params:
         raise ParameterError("tune: no search space (give at least one --param KEY=LOW:HIGH)")

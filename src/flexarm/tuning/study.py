@@ -40,9 +40,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from .expr import Objective
-from .robust import SCALE, aggregate
-from .space import Param
+from ..studies.runner import Variant, run_chunk
+from .expr import Objective, parse_objective
+from .recipes import recipe as get_recipe
+from .robust import AGGREGATES, SCALE, aggregate, uncertainty_set
+from .space import Param, check_space, parse_param
 
 __all__ = ["LOWER_IS_BETTER", "NOMINAL_PREFIX", "PENALTY", "TuneProblem", "baseline_variant",
            "check_no_worse", "evaluate", "objective_metrics", "open_study", "run_tune"]
@@ -62,7 +64,7 @@ BASELINE_LABEL = "scenario's own gains, nominal plant"
 
 def objective_metrics() -> tuple[str, ...]:
     """The names an objective may use: the kernel's metrics and ``nominal_<metric>``."""
-    from ..sim.batch import METRIC_NAMES
+    from ..sim.batch import METRIC_NAMES  # deferred: numba
 
     return (*METRIC_NAMES, *(NOMINAL_PREFIX + m for m in METRIC_NAMES))
 
@@ -92,11 +94,6 @@ def make_problem(s, params, *, objective: str | None = None, dists=(),
     """The :class:`TuneProblem` of ``flexarm tune`` and :func:`flexarm.tune`: ``params``
     the ``--param`` texts (``"controller.k_s=0.01:10:log"``), checked against the scenario
     ``s``; a ``recipe``'s options are defaults that the others override."""
-    from .expr import parse_objective
-    from .recipes import recipe as get_recipe
-    from .robust import AGGREGATES, uncertainty_set
-    from .space import check_space, parse_param
-
     r = get_recipe(recipe) if recipe else {}
     if robust not in AGGREGATES:
         raise ParameterError(f"--robust {robust!r}: valid values are {', '.join(AGGREGATES)}")
@@ -126,8 +123,7 @@ def _design_key(key: str) -> str:
 def baseline_variant(baseline: dict):
     """The run of the scenario's own gains on the nominal plant, as a variant of any trial's
     scenario (its searched keys set back; ``plant.`` keys as ``design.``, both models)."""
-    from ..studies.runner import Variant
-    from ..io.scenario import format_value
+    from ..io.scenario import format_value  # deferred: numba
 
     return Variant(overrides=tuple(f"{_design_key(k)}={format_value(v)}"
                                    for k, v in baseline.items()), label=BASELINE_LABEL)
@@ -149,7 +145,7 @@ class TuneProblem:
     no_worse: tuple[str, ...] = ()    # nominal metrics ≤ the scenario's own gains'
 
     def key(self) -> str:
-        from ..io.scenario import scenario_to_toml
+        from ..io.scenario import scenario_to_toml  # deferred: numba
 
         h = hashlib.sha256()
         head = {"params": [p.describe() for p in self.params], "objective": self.objective.text,
@@ -171,16 +167,15 @@ class TuneProblem:
 
 
 def _overrides(values: dict) -> list[str]:
-    from ..io.scenario import format_value
+    from ..io.scenario import format_value  # deferred: numba
 
     return [f"{k}={format_value(v)}" for k, v in values.items()]
 
 
 def evaluate(problem: TuneProblem, values: dict, *, threads: int | None = None) -> dict:
     """One trial's gains through one batch: value, nominal and robust parts, feasibility."""
-    from ..io.scenario import apply_overrides
-    from ..sim.batch import METRIC_NAMES
-    from ..studies.runner import run_chunk
+    from ..io.scenario import apply_overrides  # deferred: numba
+    from ..sim.batch import METRIC_NAMES  # deferred: numba
 
     try:
         s = apply_overrides(problem.base, _overrides(values))
