@@ -28,8 +28,33 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .analysis.stability import scenario_stability, stability_figure
+from .analysis.verdict import run_verdict
 from .errors import ParameterError
-from .io.scenario import override_items, override_literal, scenario_of
+from .evaluation.compare import DEFAULT_CONTROLLERS, compare as _compare
+from .io.scenario import (
+    Scenario,
+    override_items,
+    override_literal,
+    run_scenario,
+    run_summary,
+    scenario_metrics,
+    scenario_of,
+    scenario_to_toml,
+)
+from .studies.montecarlo import mc_plan
+from .studies.paper import run_paper_study
+from .studies.runner import _in_notebook, run_plan
+from .studies.sweep import sweep_plan
+from .tuning.outputs import (
+    best_scenario,
+    convergence_figure,
+    pareto_figure,
+    summary,
+    trials_table,
+    write_outputs,
+)
+from .tuning.study import completed, make_problem, run_tune
 
 __all__ = ["StabilityCheck", "Tuning", "compare", "monte_carlo", "run", "stability", "study",
            "sweep", "tune"]
@@ -48,9 +73,6 @@ def run(scenario, overrides=None, *, raise_on_failure: bool = False):
     A run that diverges or fails is returned with its status and message (its verdict says
     so); ``raise_on_failure=True`` raises :class:`~flexarm.errors.SimulationError` instead.
     """
-    from .analysis.verdict import run_verdict
-    from .io.scenario import run_scenario, run_summary, scenario_metrics
-
     s = scenario_of(scenario, overrides)
     result = run_scenario(s, raise_on_failure=raise_on_failure)
     metrics = scenario_metrics(s, result)
@@ -77,9 +99,6 @@ def sweep(scenario, grid: Mapping[str, Sequence] | Sequence[str], *, mode: str =
     ``--grid`` takes them, relative ``-20%,0%,+20%`` and ``lin(a,b,n)`` included), the full
     grid or ``mode="oat"`` (one at a time). Returns the table (a pandas DataFrame, one row
     per run, the columns of ``runs.parquet``)."""
-    from .studies.runner import run_plan
-    from .studies.sweep import sweep_plan
-
     base = scenario_of(scenario, overrides)
     if isinstance(grid, Mapping):
         axes = [f"{k}={','.join(override_literal(k, v) for v in values)}"
@@ -98,9 +117,6 @@ def monte_carlo(scenario, dist: Mapping[str, str] | Sequence[str], *, samples: i
     ``normal(mean, std)``, ``rel(p%)``, ``relnormal(p%)``), ``samples`` runs, each seeded
     from (``seed``, its index). Returns the table (a pandas DataFrame, one row per sample,
     the columns of ``runs.parquet``)."""
-    from .studies.montecarlo import mc_plan
-    from .studies.runner import run_plan
-
     base = scenario_of(scenario, overrides)
     dists = ([f"{k}={v}" for k, v in dist.items()] if isinstance(dist, Mapping)
              else list(dist))
@@ -115,9 +131,6 @@ def study(name: str, *, scenario=None, overrides=None, duration: float | None = 
     motor, payload-motor, observer) on ``scenario`` (default paper-08): returns its
     :class:`~flexarm.studies.paper.StudyReport` (``.claims`` beside our numbers,
     ``.table``, ``.figures``)."""
-    from .io.scenario import Scenario, scenario_to_toml
-    from .studies.paper import run_paper_study
-
     sets = override_items(overrides)
     path = None
     if isinstance(scenario, Scenario):  # the study reads a file: write this one down
@@ -144,9 +157,6 @@ def compare(scenario, controllers: Sequence[str] | None = None, *, overrides=Non
     a trained policy as a Python controller; default the built-in battery) on one scenario
     (``flexarm compare``); returns the
     :class:`~flexarm.evaluation.compare.Comparison` (``.table()``, per-controller runs)."""
-    from .evaluation.compare import DEFAULT_CONTROLLERS
-    from .evaluation.compare import compare as _compare
-
     s = scenario_of(scenario, overrides)
     say = None if progress is False else (lambda line: print(line, file=sys.stderr))
     return _compare(s, tuple(controllers) if controllers else DEFAULT_CONTROLLERS,
@@ -181,8 +191,6 @@ class Tuning:
     def figures(self) -> dict:
         """``convergence`` (value per trial, best so far) and ``pareto`` (nominal against
         robust value): matplotlib Figures."""
-        from .tuning.outputs import convergence_figure, pareto_figure
-
         return {"convergence": convergence_figure(self.trials),
                 "pareto": pareto_figure(self.trials)}
 
@@ -211,8 +219,6 @@ class _TuneBar:
     notebook (stderr), nothing elsewhere."""
 
     def __init__(self, total: int, enabled: bool):
-        from .studies.runner import _in_notebook
-
         self._p = None
         if not (enabled and (sys.stderr.isatty() or _in_notebook())):
             return
@@ -260,9 +266,6 @@ def tune(scenario, params, *, overrides=None, objective: str | None = None,
     """
     import tempfile
 
-    from .tuning.outputs import best_scenario, summary, trials_table, write_outputs
-    from .tuning.study import completed, make_problem, run_tune
-
     s = scenario_of(scenario, overrides)
     dists = ([f"{k}={v}" for k, v in dist.items()] if isinstance(dist, Mapping)
              else list(dist or ()))
@@ -301,16 +304,12 @@ class StabilityCheck:
     result: Any
 
     def figure(self):
-        from .analysis.stability import stability_figure
-
         return stability_figure(self.report, self.traces)
 
 
 def stability(scenario, overrides=None, *, t_start: float | None = None) -> StabilityCheck:
     """The §4 check of an APIDSMC scenario (eqs. 48–53 beside the simulated sups), over
     the window from ``t_start`` (default: the command's)."""
-    from .analysis.stability import scenario_stability
-
     report, traces, result = scenario_stability(scenario_of(scenario, overrides),
                                                 t_start=t_start)
     return StabilityCheck(report=report, traces=traces, result=result)

@@ -25,6 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError
+from .figures.studies import check_metrics, mc_figure, sweep_figure
+from .io.results import read_run, scenario_of
+from .studies.runner import _read_netcdf, read_table
 
 __all__ = ["STUDY_DRAWERS", "SavedRun", "figures_of"]
 
@@ -82,8 +85,7 @@ RUN_FIGURES = {
 
 
 def run_figures(path: Path, metrics: Sequence[str] | None = None) -> dict:
-    from .figures import runs as plots
-    from .io.results import read_run, scenario_of
+    from .figures import runs as plots  # deferred: pydantic
 
     if metrics:
         raise ParameterError(f"--metric {', '.join(metrics)}: a result file has no study "
@@ -104,7 +106,7 @@ def _base_scenario(manifest: dict):
     """The study's base scenario from its manifest (``None`` if not recorded)."""
     import tomllib
 
-    from .io.resolve import scenario_from_dict
+    from .io.resolve import scenario_from_dict  # deferred: numba
 
     text = manifest.get("base_scenario_toml")
     if not text:
@@ -113,8 +115,6 @@ def _base_scenario(manifest: dict):
 
 
 def _sweep(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .figures.studies import sweep_figure
-
     config = manifest.get("config", {})
     keys = [a["key"] for a in config.get("axes", [])]
     return {f"sweep-{m}": sweep_figure(table, keys, m, mode=config.get("mode", "grid"),
@@ -122,14 +122,11 @@ def _sweep(directory: Path, manifest: dict, table, metrics, base) -> dict:
 
 
 def _mc(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .figures.studies import mc_figure
-
     return {f"mc-{m}": mc_figure(table, m, base=base) for m in metrics}
 
 
 def _paper(directory: Path, manifest: dict, table, metrics, base) -> dict:
-    from .figures.studies import sweep_figure
-    from .studies.paper import PAPER_STUDIES, _add_measures, _figures
+    from .studies.paper import PAPER_STUDIES, _add_measures, _figures  # deferred: numba
 
     config = manifest.get("config", {})
     # the perturbed keys first (the heatmap's axes), then the groups (e.g. F_d: averaged)
@@ -143,8 +140,6 @@ def _paper(directory: Path, manifest: dict, table, metrics, base) -> dict:
     if study is not None and traces_dir.is_dir() and any(traces_dir.glob("part-*.nc")):
         import xarray as xr
 
-        from .studies.runner import _read_netcdf
-
         traces = xr.concat([_read_netcdf(p) for p in sorted(traces_dir.glob("part-*.nc"))],
                            dim="run")
         figures.update(_figures(study, _add_measures(table, traces, study), traces, base))
@@ -156,9 +151,6 @@ STUDY_DRAWERS: dict[str, Callable] = {"sweep": _sweep, "mc": _mc, "paper": _pape
 
 
 def study_figures(directory: Path, metrics: Sequence[str] | None = None) -> dict:
-    from .figures.studies import check_metrics
-    from .studies.runner import read_table
-
     path = directory / "manifest.json"
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))

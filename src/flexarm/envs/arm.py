@@ -34,6 +34,7 @@ from ..errors import ParameterError
 from ..sim._online_metrics import A_TCONTACT
 from . import _step
 from .arms import Arms, resolve
+from .render import ArmDrawing
 from .task import OBS_NAMES, Task
 
 __all__ = ["OBS_NAMES", "FlexarmEnv", "FlexarmVectorEnv"]
@@ -147,7 +148,6 @@ class FlexarmEnv(gym.Env):
             gym.logger.warn("render() without a render_mode: give render_mode='rgb_array' "
                             "or 'human' to the constructor")
             return None
-        from .render import ArmDrawing
 
         if self._drawing is None:
             self._drawing = ArmDrawing(self.arms, human=self.render_mode == "human")

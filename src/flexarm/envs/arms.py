@@ -10,7 +10,9 @@ import math
 
 import numpy as np
 
+from ..control.trajectory import trajectory
 from ..errors import ParameterError
+from ..io.scenario import scenario_of
 from ..plant.layout import NY
 from ..plant.model import initial_state, model_of, plant_vector, state_size
 from ..sim._codegen import sampled_module
@@ -38,8 +40,6 @@ def resolve(scenario, overrides=None):
     """The :class:`~flexarm.io.scenario.Scenario` of a name, a path or a Scenario (with
     ``overrides`` as ``--set``), checked for what an environment can run: any link model,
     any sensors, and F_d > 0 (the reward's unit)."""
-    from ..io.scenario import scenario_of
-
     s = scenario_of(scenario, overrides)
     f_d = float(getattr(s.controller, "desired_force", 0.0) or 0.0)
     if not f_d > 0.0:
@@ -240,6 +240,4 @@ class Arms:
 
 
 def _theta_d(traj, t):
-    from ..control.trajectory import trajectory
-
     return trajectory(traj, t)[0]

@@ -13,8 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.trajectory import trajectory
+from ..control.trajectory import PaperTrajectory, trajectory
+from ..errors import ParameterError
+from ..io.scenario import run_options
 from ..plant.layout import NY
+from ..sim.engine import simulate
 from .task import ACTION_TOLERANCE, NOBS, OBS_THETA_D, OBS_TIME
 
 
@@ -42,8 +45,6 @@ class PolicyController:
                                          .astype(np.float32))).reshape(-1)[0])
         b = self.bound
         if not abs(a) <= b * (1.0 + ACTION_TOLERANCE):
-            from ..errors import ParameterError
-
             raise ParameterError(f"policy action at t = {t:g} s = {a!r}: must be within "
                                  f"[{-b:g}, {b:g}]")
         return min(max(a, -b), b) * self.scale
@@ -54,9 +55,6 @@ def simulate_policy(policy, env, plant=None, *, method: str = "python"):
     scenario's) at the environment's period and episode length: a
     :class:`~flexarm.sim.result.SimulationResult` with the scenario's initial state and
     metric windows."""
-    from ..io.scenario import run_options
-    from ..sim.engine import simulate
-
     arms = env.unwrapped.arms
     s = arms.scenario
     return simulate(s.plant if plant is None else plant, PolicyController(policy, env),
@@ -64,6 +62,4 @@ def simulate_policy(policy, env, plant=None, *, method: str = "python"):
 
 
 def _trajectory_of(scenario):
-    from ..control.trajectory import PaperTrajectory
-
     return getattr(scenario.controller, "trajectory", None) or PaperTrajectory()

@@ -38,7 +38,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..control.trajectory import trajectory
+from ..control.trajectory import PaperTrajectory, trajectory
 from ..errors import ParameterError
 from ..io.perturber import Perturber
 from ..plant.lumped import free_shape_angle
@@ -115,8 +115,6 @@ PARAMETERS = {
 
 def reference_vector(scenario) -> np.ndarray:
     """θd's trajectory vector: the scenario controller's (the paper's eq. 56 by default)."""
-    from ..control.trajectory import PaperTrajectory
-
     traj = getattr(scenario.controller, "trajectory", None) or PaperTrajectory()
     return np.ascontiguousarray(traj.vector(), dtype=float)
 

@@ -35,6 +35,8 @@ from ..analysis.metrics import paper_metrics
 from ..control.apidsmc import APIDSMC
 from ..errors import ParameterError
 from ..params import DEG_PER_RAD, PlantParams, SensorParams, SimSettings, plant_preset
+from ..plant import beam_plant
+from ..plant.model import plant_vector
 from ..sim.engine import simulate
 
 #: encoder: 1000 lines × 4 on the motor shaft, seen through the gear (n = 50) [rad]
@@ -107,14 +109,11 @@ def _plant(case: Case) -> PlantParams:
 
 def _first_frequencies() -> tuple[float, float, np.ndarray]:
     """ω1 of the lumped link √(c/(m l²)), and the beam's reduced clamped frequencies [rad/s]."""
-    from ..plant import beam_plant
-    from ..plant.model import plant_vector
-
     lump = plant_preset("paper", contact_ratio=0.8)
     w_lumped = math.sqrt(lump.link.stiffness / (lump.link.tip_mass * lump.link.length**2))
     p = plant_vector(plant_preset("paper", contact_ratio=0.8, link_model="beam"))
     w_beam = beam_plant.modal_frequencies(p)
-    from ..plant.beam import closed_form_frequencies
+    from ..plant.beam import closed_form_frequencies  # deferred: scipy
 
     exact = closed_form_frequencies(beam_plant.beam_properties(p), 1)[0]
     return w_lumped, float(exact), w_beam

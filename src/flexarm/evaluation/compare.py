@@ -40,9 +40,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..analysis.metrics import paper_metrics
+from ..analysis.verdict import run_verdict
+from ..control.registry import controller_class
 from ..errors import ParameterError
+from ..io.perturber import perturb
 from ..params import DEG_PER_RAD
-from ..io.scenario import run_options
+from ..io.scenario import apply_overrides, format_value, run_options, run_summary
+from ..plant.layout import NY
+from ..scenarios import PAPER_RUNS
+from ..sim.batch import simulate_batch
+from ..sim.engine import simulate
+from ..studies.paper import PAPER_STUDIES
+from ..studies.sweep import base_value
 
 __all__ = ["DEFAULT_CONTROLLERS", "MC_RANGES", "TABLE_COLUMNS", "TASK_FIELDS", "Comparison",
            "build_controller", "compare"]
@@ -71,8 +81,6 @@ def _accepts(cls, name: str) -> bool:
 
 def build_controller(name: str, scenario, **params):
     """Controller ``name`` designed on ``scenario``'s design plant for its task."""
-    from ..control.registry import controller_class
-
     cls = controller_class(name)
     task = {k: getattr(scenario.controller, k) for k in TASK_FIELDS if _accepts(cls, k)}
     try:
@@ -108,8 +116,6 @@ def _method(controller) -> str:
 
 def _check_first_step(name: str, controller, scenario) -> None:
     """One step from Python at rest: a controller whose step returns NaN is refused here."""
-    from ..plant.layout import NY
-
     if _is_compiled(controller):
         stepper = controller.stepper(scenario.plant, scenario.sim)
     elif callable(getattr(controller, "step", None)):
@@ -191,8 +197,6 @@ def _num(x) -> float:
 
 
 def _paper_metrics(scenario, result):
-    from ..analysis.metrics import paper_metrics
-
     return paper_metrics(result, t_c=scenario.metrics.t_c, t_p=scenario.metrics.t_p,
                          t_f=scenario.sim.duration,
                          desired_force=scenario.controller.desired_force)
@@ -206,26 +210,17 @@ def _summary(scenario, controller, result) -> dict:
     """The record `flexarm run --json` prints (:func:`flexarm.io.scenario.run_summary`), of
     ``controller`` on ``scenario``: its verdict judged with that controller (λ̂ only for
     one that estimates it)."""
-    from ..analysis.verdict import run_verdict
-    from ..io.scenario import run_summary
-
     s = scenario.model_copy(update={"controller": controller})
     metrics = _paper_metrics(scenario, result)
     return run_summary(s, result, metrics, run_verdict(s, result, metrics))
 
 
 def _with(scenario, overrides):
-    from ..io.perturber import perturb
-
     return perturb(scenario, list(overrides)) if overrides else scenario
 
 
 def _battery(scenario):
     """[(study, label, overrides, group key, is nominal)] of the §6.2–6.5 battery."""
-    from ..studies.paper import PAPER_STUDIES
-    from ..io.scenario import format_value
-    from ..studies.sweep import base_value
-
     out = []
     for study in PAPER_STUDIES.values():
         if not study.perturb:
@@ -264,8 +259,6 @@ def _design(entry, scenario, params):
 
 
 def _robustness(entry, scenario, params) -> dict:
-    from ..sim.engine import simulate
-
     runs = []
     nominal_of = {}
     battery = _battery(scenario)
@@ -296,9 +289,6 @@ def _robustness(entry, scenario, params) -> dict:
 
 def mc_plants(scenario, n: int, seed: int = 0):
     """n true plants drawn around the scenario's: sample k from SeedSequence(seed, (k,))."""
-    from ..io.scenario import format_value
-    from ..studies.sweep import base_value
-
     bases = {k: float(base_value(scenario, k)) for k in MC_RANGES}
     plants = []
     for k in range(n):
@@ -310,8 +300,6 @@ def mc_plants(scenario, n: int, seed: int = 0):
 
 
 def _monte_carlo(controller, scenario, plants) -> dict:
-    from ..sim.batch import simulate_batch
-
     r = simulate_batch(plants, controller, scenario.sim,
                        initials=[scenario.initial] * len(plants),
                        sensors=[scenario.sensors] * len(plants),
@@ -343,10 +331,6 @@ def compare(scenario, names=DEFAULT_CONTROLLERS, *, robustness: bool = False, mc
     before anything runs: an unknown name or a broken controller is one ParameterError;
     ``on_ready()`` is then called (e.g. to check an output directory) before the runs.
     """
-    from ..io.scenario import apply_overrides
-    from ..scenarios import PAPER_RUNS
-    from ..sim.engine import simulate
-
     entries = {_label(e): e for e in names}  # a controller object by its label
     names = list(entries)
     if not names:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 
 from ..analysis.claims import VERDICTS
+from ..io.results import versions
 from .comparison import comparison_section
 from .section import (  # noqa: F401  (Section re-exported)
     PAPER_FIGURES,
@@ -99,16 +100,16 @@ def modelling_readings(scenario) -> list[tuple[str, str, str]]:
 
 # --------------------------------------------------------------------------- build
 def _nominal_sections(quick: bool, tick) -> list[Section]:
-    from ..io.scenario import load_scenario, run_scenario, scenario_metrics
-    from ..figures.runs import fig7, fig8, fig9, fig14, fig15
-    from .nominal import (
+    from ..io.scenario import load_scenario, run_scenario, scenario_metrics  # deferred: numba
+    from ..figures.runs import fig7, fig8, fig9, fig14, fig15  # deferred: pydantic
+    from .nominal import (  # deferred: numba
         NOMINAL_SCENARIOS,
         measures,
         nominal_run_report,
         observer_nominal_report,
         table3_report,
     )
-    from ..figures.table3 import table3_figure
+    from ..figures.table3 import table3_figure  # deferred: numba
 
     runs, meas = {}, {}
     for lam, names in NOMINAL_SCENARIOS.items():
@@ -148,7 +149,7 @@ def _nominal_sections(quick: bool, tick) -> list[Section]:
 
 def _study_sections(quick: bool, workers, tick) -> list[Section]:
     try:
-        from ..studies.paper import run_paper_study
+        from ..studies.paper import run_paper_study  # deferred: numba
     except ImportError as exc:
         reason = f"section not available: {exc}"
         return [make_section(name, sec, f"Robustness study '{name}'", unavailable=reason)
@@ -178,7 +179,7 @@ def _study_sections(quick: bool, workers, tick) -> list[Section]:
 def _evaluation_section(quick: bool, tick) -> Section:
     title = "Beyond the design model: distributed-mass beam and realistic sensing"
     try:
-        from ..evaluation.beyond_design import run_evaluation
+        from ..evaluation.beyond_design import run_evaluation  # deferred: numba
     except ImportError as exc:
         return make_section("beyond-design", "Not in the paper:", title,
                         unavailable=f"section not available: {exc}")
@@ -206,8 +207,7 @@ def build_report(*, quick: bool = False, workers: int | None = None,
     runs keep the paper's 10 s (they take well under a second each). ``on_step(label, done,
     total)`` is called before each piece of work (the CLI's progress bar).
     """
-    from ..io.results import versions
-    from ..io.scenario import load_scenario, scenario_to_toml
+    from ..io.scenario import load_scenario, scenario_to_toml  # deferred: numba
 
 
     total = 4 + 1 + len(STUDY_SECTIONS) + 1 + 1 + 1 + 1
@@ -231,7 +231,7 @@ def build_report(*, quick: bool = False, workers: int | None = None,
         on_step("writing", total, total)
 
     scenarios = {}
-    from .nominal import NOMINAL_SCENARIOS
+    from .nominal import NOMINAL_SCENARIOS  # deferred: numba
 
     for names in NOMINAL_SCENARIOS.values():
         for name in names:

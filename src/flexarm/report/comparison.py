@@ -7,6 +7,7 @@ how the baselines and the fixed-gain APIDSMC fare on the same arm.
 
 from __future__ import annotations
 
+from ..analysis.claims import Claim, StudyReport
 from .section import QUICK_DURATION, make_section, section_failure
 
 KEY = "controllers"
@@ -15,10 +16,9 @@ TITLE = "Controllers compared: APIDSMC + DO against its ablations and classic ba
 
 def comparison_study(*, duration: float = 10.0, robustness: bool = True):
     """A :class:`~flexarm.analysis.claims.StudyReport` of the five default controllers."""
-    from ..analysis.claims import Claim, StudyReport
-    from ..evaluation.compare import compare
-    from ..figures.compare import responses
-    from ..io.scenario import apply_overrides, load_scenario
+    from ..evaluation.compare import compare  # deferred: numba
+    from ..figures.compare import responses  # deferred: pydantic
+    from ..io.scenario import apply_overrides, load_scenario  # deferred: numba
 
     s = load_scenario("paper-08")
     if duration != s.sim.duration:
@@ -56,6 +56,7 @@ def comparison_section(quick: bool, tick):
     """The report's Section (build.py's hook): the study, or why it is missing."""
 
     try:
+        # deferred: numba
         import flexarm.evaluation.compare  # noqa: F401
     except ImportError as exc:
         return make_section(KEY, "Not in the paper:", TITLE,

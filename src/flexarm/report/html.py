@@ -7,6 +7,8 @@ from html import escape
 from pathlib import Path
 
 from ..io.results import check_writable, write_text
+from .captions import caption
+from .tables import run_table
 
 VERDICT_CLASS = {"reproduced": "ok", "differs": "differs", "not supported": "bad",
                  "not checked": "unchecked"}
@@ -33,8 +35,6 @@ pre { background: #f6f6f6; padding: .8em; overflow-x: auto; font-size: .85em; }
 
 
 def _img(name: str, png: bytes, section) -> str:
-    from .captions import caption
-
     data = base64.b64encode(png).decode("ascii")
     alt = f"{section.section}: our {name}"
     text = caption(name, section.section, section.title)
@@ -63,7 +63,6 @@ def _frame_html(table) -> str:
     to_html = getattr(table, "to_html", None)
     if to_html is None:
         return f"<pre>{escape(str(table))}</pre>"
-    from .tables import run_table
 
     rows = len(table) if hasattr(table, "__len__") else "?"
     shown, same = run_table(table)

@@ -7,6 +7,7 @@ from pathlib import Path
 from ..io.results import atomic_write, check_writable, write_text
 
 from .captions import caption
+from .tables import run_table
 
 
 def _cell(text) -> str:
@@ -21,8 +22,6 @@ def _table(header, rows) -> list[str]:
 
 
 def _frame_md(table) -> list[str]:
-    from .tables import run_table
-
     if table is None or not hasattr(table, "columns"):
         return []
     frame = table.reset_index() if getattr(table.index, "name", None) else table

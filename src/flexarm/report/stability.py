@@ -4,6 +4,7 @@ cycle (:mod:`flexarm.analysis.stability`, ``docs/stability.md``)."""
 
 from __future__ import annotations
 
+from ..analysis.claims import Claim, StudyReport
 from .section import QUICK_DURATION, make_section, section_failure
 
 KEY = "stability"
@@ -15,9 +16,8 @@ def stability_study(*, duration: float = 10.0):
     """A :class:`~flexarm.analysis.claims.StudyReport` for paper-08 and paper-07."""
     import pandas as pd
 
-    from ..analysis.claims import Claim, StudyReport
-    from ..analysis.stability import scenario_stability, stability_figure
-    from ..io.scenario import apply_overrides, load_scenario
+    from ..analysis.stability import scenario_stability, stability_figure  # deferred: numpy
+    from ..io.scenario import apply_overrides, load_scenario  # deferred: numba
 
     rows, figures = [], {}
     rep = StudyReport(name=KEY, section=SECTION, title=TITLE)

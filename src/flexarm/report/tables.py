@@ -28,7 +28,7 @@ _UNIT_IN_DESCRIPTION = re.compile(r"\[([^\[\]]+)\]\s*$")
 
 
 def _key_unit(name: str) -> str | None:
-    from ..io.schema import _field_at
+    from ..io.schema import _field_at  # deferred: numba
 
     try:
         info, _ = _field_at(tuple(name.split(".")))

@@ -21,6 +21,7 @@ import math
 from importlib import resources
 from pathlib import Path
 
+from ..analysis.claims import Claim, StudyReport
 from .section import QUICK_DURATION, make_section, section_failure
 
 KEY = "tuning"
@@ -49,7 +50,7 @@ def load_result(path=None) -> dict:
 
 def gain_sets(result: dict) -> list[str]:
     """The best gains as ``--set`` overrides."""
-    from ..io.scenario import format_value
+    from ..io.scenario import format_value  # deferred: numba
 
     return [f"{k}={format_value(v)}" for k, v in result["best_params"].items()]
 
@@ -75,7 +76,7 @@ def study_numbers(report) -> dict:
 
 def claims_comparison(result: dict, *, duration: float | None = None, workers=None) -> dict:
     """{"table2": {study: numbers}, "tuned": {study: numbers}} (:func:`study_numbers`)."""
-    from ..studies.paper import run_paper_study
+    from ..studies.paper import run_paper_study  # deferred: numba
 
     out = {}
     for which, sets in (("table2", []), ("tuned", gain_sets(result))):
@@ -127,8 +128,6 @@ def comparison_table(result: dict, numbers: dict):
 
 
 def _claims(numbers: dict) -> list:
-    from ..analysis.claims import Claim
-
     claims = []
     for name, sec, bound, what in CLAIM_STUDIES:
         n = numbers["tuned"][name]
@@ -160,8 +159,6 @@ def _claims(numbers: dict) -> list:
 
 def tuning_study(*, duration: float | None = None, workers=None, result: dict | None = None):
     """A :class:`~flexarm.analysis.claims.StudyReport` of the stored tuning result."""
-    from ..analysis.claims import StudyReport
-
     result = load_result() if result is None else result
     numbers = claims_comparison(result, duration=duration, workers=workers)
     rep = StudyReport(name=KEY, section=SECTION, title=TITLE, claims=_claims(numbers),
