@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import typer
 
+from .. import __version__
 from . import compare, identify, info, paper, plot, run, stability, studies, tune
 from ._common import _QUIET, _VERBOSE
 
@@ -35,8 +36,6 @@ app = typer.Typer(
 
 def _version_callback(value: bool):
     if value:
-        from .. import __version__
-
         typer.echo(f"flexarm {__version__}")
         raise typer.Exit()
 

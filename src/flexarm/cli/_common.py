@@ -8,6 +8,8 @@ from pathlib import Path
 
 import typer
 
+from ..errors import ParameterError, SimulationError
+
 EXIT_SIM_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
@@ -61,8 +63,6 @@ def _errors(verbose: bool):
 
 @contextmanager
 def _mapped_errors(verbose: bool):
-    from ..errors import ParameterError, SimulationError
-
     verbose = verbose or _flags().get("verbose", False)
     try:
         yield
@@ -131,7 +131,7 @@ def _output(path: Path | None, *, directory: bool = True, create: bool = True) -
         raise _Exit(EXIT_BAD_INPUT, "output '': an empty path (it would write into the "
                     "working directory); give a directory or file name, '.' for the "
                     "working directory")
-    from ..io.results import OutputError, check_writable
+    from ..io.results import OutputError, check_writable  # deferred: keeps --help fast
 
     target = Path(path) if directory else Path(path).parent
     missing = [d for d in (target, *target.parents) if not d.exists()] if create else []
@@ -155,10 +155,10 @@ def _compile_notice(s, *, verbose: bool = False, quiet: bool = False,
 
     if _quiet(quiet) or not (verbose or _flags().get("verbose", False) or sys.stderr.isatty()):
         return
-    from ..sim.compile_cache import compile_kernel, kernel_cached
+    from ..sim.compile_cache import compile_kernel, kernel_cached  # deferred: keeps --help fast
 
     if batch:
-        from ..sim.batch import choose_kernel
+        from ..sim.batch import choose_kernel  # deferred: keeps --help fast
 
         batch = choose_kernel(runs, s.sim.duration, s.plant, s.controller)
     if kernel_cached(s.plant, s.controller, batch=batch):
@@ -178,7 +178,7 @@ def _quiet(quiet: bool) -> bool:
 
 
 def _load(scenario: str, sets: list[str] | None):
-    from ..io.scenario import apply_overrides, load_scenario
+    from ..io.scenario import apply_overrides, load_scenario  # deferred: keeps --help fast
 
     s = load_scenario(scenario)
     return apply_overrides(s, sets) if sets else s

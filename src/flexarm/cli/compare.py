@@ -50,7 +50,7 @@ def compare_(
 ):
     """Run several controllers through the paper's evaluation of one scenario."""
     with _errors(verbose):
-        from ..evaluation.compare import DEFAULT_CONTROLLERS, compare
+        from ..evaluation.compare import DEFAULT_CONTROLLERS, compare  # deferred: keeps --help fast
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
@@ -102,9 +102,9 @@ def _plain(x):
 
 
 def _write(comparison, payload, output: Path) -> list[Path]:
-    from ..figures.compare import mc_boxplots, responses
-    from ..io.results import write_text
-    from ..figures.runs import save_figures
+    from ..figures.compare import mc_boxplots, responses  # deferred: keeps --help fast
+    from ..io.results import write_text  # deferred: keeps --help fast
+    from ..figures.runs import save_figures  # deferred: keeps --help fast
 
     out = Path(output)
     written = [write_text(out / "compare.json", json.dumps(payload, indent=2) + "\n"),

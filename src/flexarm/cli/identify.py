@@ -77,6 +77,7 @@ def identify_(
 ):
     """Fit a scenario's plant parameters to a log: estimates, 95 % intervals, fit per signal."""
     with _errors(verbose):
+        # deferred: keeps --help fast
         from ..identification.fit import identify, write_identification
 
         quiet = _quiet(quiet)
@@ -140,8 +141,8 @@ def excite_(
     with _errors(verbose):
         import numpy as np
 
-        from ..identification.excite import excite, write_input
-        from ..identification.log import write_log
+        from ..identification.excite import excite, write_input  # deferred: keeps --help fast
+        from ..identification.log import write_log  # deferred: keeps --help fast
 
         quiet = _quiet(quiet)
         _output(output, directory=False, create=False)

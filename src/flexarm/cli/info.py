@@ -15,7 +15,7 @@ from ._common import (
 def _studies() -> tuple[list[tuple[str, str]], str | None]:
     """[(name, description)] of the paper's robustness studies, or ([], why not available)."""
     try:
-        from ..studies.paper import PAPER_STUDIES
+        from ..studies.paper import PAPER_STUDIES  # deferred: keeps --help fast
     except ImportError as exc:
         return [], f"not available ({exc})"
     if isinstance(PAPER_STUDIES, dict):
@@ -37,7 +37,7 @@ def list_(
 ):
     """List the shipped scenarios and the paper's robustness studies."""
     with _errors(verbose):
-        from ..io.scenario import list_scenarios, load_scenario
+        from ..io.scenario import list_scenarios, load_scenario  # deferred: keeps --help fast
 
         names = list_scenarios()
         scenarios = [(name, load_scenario(name).description) for name in names]
@@ -64,7 +64,7 @@ def versions_(
 ):
     """Print the environment: Python, platform, flexarm and its dependencies."""
     with _errors(verbose):
-        from ..io.results import versions
+        from ..io.results import versions  # deferred: keeps --help fast
 
         v = versions()
         if as_json:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from .. import __version__
 from ..scenarios import PAPER_RUNS as TABLE3_SCENARIOS
 from ._common import (
     _compile_notice,
@@ -42,7 +43,7 @@ def report_(
 ):
     """Run every paper scenario and study; write the reproduction report (HTML + Markdown)."""
     with _errors(verbose):
-        from ..report import build_report, write_html, write_markdown
+        from ..report import build_report, write_html, write_markdown  # deferred: keeps --help fast
 
         _output(output)
         console = _console(stderr=True)
@@ -93,8 +94,8 @@ def table3(
     difference from the paper's.
     """
     with _errors(verbose):
-        from .. import __version__
-        from ..analysis.metrics import TABLE_III
+        from ..analysis.metrics import TABLE_III  # deferred: keeps --help fast
+        # deferred: keeps --help fast
         from ..io.scenario import load_scenario, run_scenario, scenario_metrics
 
         if output is not None:
@@ -149,7 +150,7 @@ def table3(
                           "degrees to newtons. Δ: relative difference from the paper's number.",
                           markup=False)
         if output is not None:
-            from ..figures.runs import save_figures
+            from ..figures.runs import save_figures  # deferred: keeps --help fast
 
             for lam in TABLE3_SCENARIOS:
                 save_figures((results[(lam, "with_do")], results[(lam, "without_do")]), output,

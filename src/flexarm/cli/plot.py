@@ -27,8 +27,8 @@ def plot_(
     """Draw a saved run (Figs. 7–9) or a study: sweep heatmap or line, Monte Carlo histograms
     and empirical CDFs, the paper figure of a study with traces; failed runs marked."""
     with _errors(verbose):
-        from ..figures.runs import save_figures
-        from ..saved_figures import figures_of
+        from ..figures.runs import save_figures  # deferred: keeps --help fast
+        from ..saved_figures import figures_of  # deferred: keeps --help fast
 
         _output(output, create=False)  # the one -o check, before any work
         figures = figures_of(file, metric)

@@ -48,7 +48,7 @@ def run(
     """Simulate a scenario and print the paper's metrics (eqs. 54–55 and more) and the task
     verdicts (flexarm.analysis.verdict)."""
     with _errors(verbose):
-        from ..jobs import run as run_job
+        from ..jobs import run as run_job  # deferred: keeps --help fast
 
         quiet = _quiet(quiet)
         s = _load(scenario, set_)
@@ -82,7 +82,7 @@ def run(
         if output is not None:
             written += _write_run_output(result, s, output, summary)
         if csv is not None:
-            from ..io.results import write_csv
+            from ..io.results import write_csv  # deferred: keeps --help fast
 
             written.append(write_csv(result, csv))
         if written and not (as_json or quiet):
@@ -100,12 +100,12 @@ def _write_run_output(result, s, output: Path, summary: dict) -> list[Path]:
 
     command = shlex.join(["flexarm", *sys.argv[1:]])
     if _is_netcdf(output):
-        from ..io.results import write_netcdf
+        from ..io.results import write_netcdf  # deferred: keeps --help fast
 
         return [write_netcdf(result, s, output, command=command)]
-    from ..io.results import provenance, write_text
-    from ..io.scenario import scenario_to_toml
-    from ..figures.runs import save_figures
+    from ..io.results import provenance, write_text  # deferred: keeps --help fast
+    from ..io.scenario import scenario_to_toml  # deferred: keeps --help fast
+    from ..figures.runs import save_figures  # deferred: keeps --help fast
 
     paths = save_figures(result, output)
     prov = {k: v for k, v in provenance(s, result, command=command).items()
@@ -123,7 +123,7 @@ def show(
 ):
     """Print the resolved scenario as TOML (every default filled in, SI units)."""
     with _errors(verbose):
-        from ..io.scenario import scenario_to_toml
+        from ..io.scenario import scenario_to_toml  # deferred: keeps --help fast
 
         sys.stdout.write(scenario_to_toml(_load(scenario, set_)))
 
@@ -136,7 +136,7 @@ def validate(
 ):
     """Check scenario files: unknown keys, types, ranges (exit 2 with the first bad file)."""
     with _errors(verbose):
-        from ..io.scenario import load_scenario
+        from ..io.scenario import load_scenario  # deferred: keeps --help fast
 
         for item in files:
             s = load_scenario(item)
@@ -152,7 +152,7 @@ def replay_(
 ):
     """Rerun a recorded run from its stored scenario; exit 1 unless every signal matches exactly."""
     with _errors(verbose):
-        from ..io.results import replay
+        from ..io.results import replay  # deferred: keeps --help fast
 
         report = replay(file)
         recorded = report.recorded

@@ -36,8 +36,9 @@ def stability_(
 ):
     """The paper's §4 conditions and bounds (eqs. 48–53) beside the simulated sups (SI)."""
     with _errors(verbose):
+        # deferred: keeps --help fast
         from ..analysis.stability import scenario_stability, stability_figure
-        from ..io.results import write_text
+        from ..io.results import write_text  # deferred: keeps --help fast
 
         s = _load(scenario, set_)
         if output is not None:
@@ -71,7 +72,7 @@ def stability_(
             _console().print(table)
             _console().print(result.message, markup=False)
         if output is not None:
-            from ..figures.runs import save_figures
+            from ..figures.runs import save_figures  # deferred: keeps --help fast
 
             save_figures({"stability": stability_figure(report, traces)}, output)
             write_text(Path(output) / "stability.json", json.dumps(record, indent=2) + "\n")

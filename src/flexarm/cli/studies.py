@@ -18,6 +18,10 @@ from pathlib import Path
 
 import typer
 
+from .. import __version__
+from ..errors import ParameterError
+from ._common import _compile_notice, _errors, _output
+
 __all__ = ["register"]
 
 _OUT = typer.Option(None, "--output", "-o", metavar="DIR",
@@ -120,8 +124,6 @@ def _print_summary(summary: dict, console, title: str) -> None:
 
 
 def _finish(result, summary, as_json: bool, quiet: bool, title: str, extra: dict | None = None):
-    from .. import __version__
-
     if as_json:
         typer.echo(json.dumps({"study": result.plan.name, "kind": result.plan.kind,
                                "directory": str(result.directory), "key": result.plan.key(),
@@ -141,7 +143,7 @@ def _finish(result, summary, as_json: bool, quiet: bool, title: str, extra: dict
 
 
 def _base(scenario: str, sets):
-    from ..io.scenario import apply_overrides, load_scenario
+    from ..io.scenario import apply_overrides, load_scenario  # deferred: keeps --help fast
 
     s = load_scenario(scenario)
     return apply_overrides(s, sets) if sets else s
@@ -149,8 +151,6 @@ def _base(scenario: str, sets):
 
 def register(app: typer.Typer) -> None:
     """Add the ``study``, ``sweep`` and ``mc`` commands to ``app``."""
-    from ._common import _compile_notice, _errors, _output
-
     @app.command("study")
     def study(
         name: str = typer.Argument(..., help="environment (§6.2), payload (§6.3), motor "
@@ -172,12 +172,11 @@ def register(app: typer.Typer) -> None:
     ):
         """Run one of the paper's robustness studies; print its claims beside our numbers."""
         with _errors(verbose):
-            from ..figures.runs import save_figures
+            from ..figures.runs import save_figures  # deferred: keeps --help fast
+            # deferred: keeps --help fast
             from ..studies.paper import PAPER_STUDIES, run_paper_study
 
             if name not in PAPER_STUDIES:
-                from ..errors import ParameterError
-
                 raise ParameterError(f"study = {name!r}: unknown study; valid studies are "
                                      f"{', '.join(PAPER_STUDIES)}")
             sets = list(set_ or ())
@@ -192,8 +191,9 @@ def register(app: typer.Typer) -> None:
                 target = Path("flexarm-out") / f"study-{name}"
             directory = _output(target, create=False)
             if scheduler is None:  # compiled here (on Dask: in the workers)
+                # deferred: keeps --help fast
                 from ..io.scenario import apply_overrides, load_scenario
-                from ..studies.paper import BASE_SCENARIO
+                from ..studies.paper import BASE_SCENARIO  # deferred: keeps --help fast
 
                 design = apply_overrides(load_scenario(scenario or BASE_SCENARIO), sets)
                 _compile_notice(design, verbose=verbose, quiet=quiet, batch=True)
@@ -235,8 +235,8 @@ def register(app: typer.Typer) -> None:
     ):
         """Sweep scenario keys over a grid (or one at a time); one row per run."""
         with _errors(verbose):
-            from ..studies.runner import run_plan
-            from ..studies.sweep import sweep_plan
+            from ..studies.runner import run_plan  # deferred: keeps --help fast
+            from ..studies.sweep import sweep_plan  # deferred: keeps --help fast
 
             base = _base(scenario, set_)
             plan = sweep_plan(base, list(grid), mode="oat" if oat else "grid",
@@ -274,8 +274,8 @@ def register(app: typer.Typer) -> None:
     ):
         """Monte Carlo over parameter distributions, each sample seeded on its own."""
         with _errors(verbose):
-            from ..studies.montecarlo import mc_plan, replay_sample
-            from ..studies.runner import run_plan
+            from ..studies.montecarlo import mc_plan, replay_sample  # deferred: keeps --help fast
+            from ..studies.runner import run_plan  # deferred: keeps --help fast
 
             base = _base(scenario, set_)
             if replay is not None:

@@ -62,7 +62,7 @@ def tune_(
         except ImportError:
             raise _Exit(EXIT_BAD_INPUT, "flexarm tune needs Optuna and cmaes: pip install "
                         "'flexarm[tune]'") from None
-        from ..jobs import tune as tune_job
+        from ..jobs import tune as tune_job  # deferred: keeps --help fast
 
         quiet = _quiet(quiet)
         _output(output, create=False)  # made when the tuning starts: a refusal leaves none
