@@ -67,19 +67,9 @@ REASONS = frozenset({"numba", "scipy", "pydantic", "numpy", "matplotlib", "panda
                      "optuna", "dask", "gymnasium", "stable-baselines3", "keeps --help fast"})
 _DEFERRED = re.compile(r"#\s*deferred:\s*(.*?)\s*$")
 
-#: Not yet reviewed against the rule: the compiled engine's files, being rewritten. Their
-#: in-function imports are left as they are until then. This list must only shrink: take a
-#: path off once its imports follow the rule, never add one.
-NOT_YET_REVIEWED = (
-    "sim/",
-    "plant/",
-    "kernel/",
-    "control/",
-    "estimation/",
-    "envs/_step.py",
-    "_jit.py",
-    "_numba_internals.py",
-)
+#: Paths not yet reviewed against the rule (skipped). Empty since the engine's files were
+#: reviewed; it must stay empty: never add one.
+NOT_YET_REVIEWED: tuple[str, ...] = ()
 
 
 def _module_name(path: Path, root: Path) -> tuple[str, bool]:

@@ -28,6 +28,7 @@ import numba
 from numba import prange  # noqa: F401  (re-exported)
 
 from . import _numba_internals as internals
+from ._atomic import atomic_write
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 
@@ -187,8 +188,6 @@ def _save_import_names() -> None:
     if not _IMPORT_NAMES_DIRTY or _IMPORT_NAMES is None:
         return
     import json
-
-    from ._atomic import atomic_write
 
     target = _import_names_file()
     text = json.dumps(_IMPORT_NAMES)

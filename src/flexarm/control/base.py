@@ -26,6 +26,9 @@ from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..errors import ParameterError
+from ..plant.layout import MEASUREMENTS
+
 
 @runtime_checkable
 class PythonController(Protocol):
@@ -129,9 +132,6 @@ class PythonStepper:
     """A Python controller as the loop runs it: its declared measurements picked from y."""
 
     def __init__(self, controller):
-        from ..errors import ParameterError
-        from ..plant.layout import MEASUREMENTS
-
         if not callable(getattr(controller, "step", None)):
             raise ParameterError(f"controller {type(controller).__name__} has no "
                                  "step(k, t, m) method")

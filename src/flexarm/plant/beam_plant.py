@@ -54,6 +54,9 @@ import scipy.linalg
 
 from .._jit import INLINE_IN_LANES, njit
 from .._tuples import from_array, into_array
+from ..errors import ParameterError
+from .beam import BeamProperties, assemble, rigid_body_coupling, shape_functions
+from .layout import fill_common_slots
 from .layout import (
     B_EI,
     B_JB,
@@ -375,8 +378,6 @@ def state_names(p: np.ndarray) -> tuple[str, ...]:
 # --------------------------------------------------------------------------- Python side
 def beam_properties(p: np.ndarray):
     """:class:`~flexarm.plant.beam.BeamProperties` of a beam plant vector (EI = c l/3)."""
-    from .beam import BeamProperties
-
     l = float(p[P_L])
     return BeamProperties(length=l, flexural_rigidity=float(p[P_C]) * l / 3.0,
                           mass_per_length=float(p[NP + B_RHOA]), tip_mass=float(p[P_M]),
@@ -385,8 +386,6 @@ def beam_properties(p: np.ndarray):
 
 def _point_load_vector(props, x: float) -> np.ndarray:
     """Consistent nodal load N(x)ᵀ of a unit transverse force at x (clamped DOFs removed)."""
-    from .beam import shape_functions
-
     nodes = props.nodes
     e = min(int(np.searchsorted(nodes, x, side="right")) - 1, nodes.size - 2)
     h = nodes[e + 1] - nodes[e]
@@ -406,15 +405,12 @@ def reduction(p: np.ndarray) -> dict[str, np.ndarray]:
     Returns the basis ``phi`` (2n_el × r, Φᵀ M Φ = I, Φᵀ K Φ = diag ω²), the FE matrices
     and the tail quantities (names as the ``BA_*``/``B_*`` slots, lower case).
     """
-    from .beam import assemble, rigid_body_coupling
-
     props = beam_properties(p)
     M, K = assemble(props)
     b_fe, j_beam = rigid_body_coupling(props)
     n = M.shape[0]
     n_modes = int(p[NP + B_NMODES])
     if not 1 <= n_modes <= n:
-        from ..errors import ParameterError
         raise ParameterError(f"beam.n_modes = {n_modes}: must lie in [1, 2·n_elements = {n}]")
     l = props.length
     xc = float(p[P_LAM]) * l
@@ -476,8 +472,6 @@ def with_derived(p: np.ndarray) -> np.ndarray:
 
 def plant_array(plant) -> np.ndarray:
     """Kernel vector of validated :class:`~flexarm.params.PlantParams`, ``link_model="beam"``."""
-    from .layout import fill_common_slots
-
     # the common slots mean what they mean for the lumped plant; M⁻¹ slots stay 0 (unused)
     bm = plant.beam
     p = np.zeros(NP + NBH)

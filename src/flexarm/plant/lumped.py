@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import INLINE_IN_LANES, njit
+from .layout import NP, fill_common_slots
 from .layout import (
     EV_BREAKAWAY,
     EV_CONTACT,
@@ -444,8 +445,6 @@ def contact_stiff_rate(p, lam, i21, i22):
 # --------------------------------------------------------------------------- Python side
 def plant_array(plant) -> np.ndarray:
     """Flatten validated :class:`flexarm.params.PlantParams` into the kernel's vector."""
-    from .layout import NP, fill_common_slots
-
     p = np.zeros(NP)
     p[0] = PLANT_LUMPED
     fill_common_slots(p, plant)

@@ -11,6 +11,7 @@ in its row, never an exception.
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ import numpy as np
 from .._jit import call_compiled, compiled_or_cached
 from ..errors import ParameterError
 from ..params import InitialState, SensorParams, SimSettings
-from ..plant.model import initial_state, model_of, plant_vector
+from ..plant.model import initial_state, model_named, model_of, plant_vector
 from ._codegen import lockstep_module, loop_module, step_reference
 from .engine import horizon_of, metric_configs, sensor_vectors, substep_counts
 from ._kernel import I_STATUS, I_TICK, NINFO
@@ -101,10 +102,6 @@ class PreparedBatch:
 
     def kernel(self):
         """The loop instance (:mod:`flexarm.sim._loop`) of the batch's model and controller."""
-        import importlib
-
-        from ..plant.model import model_named
-
         model, nx, module, name = self.kernel_key
         step = getattr(importlib.import_module(module), name)
         return loop_module(model_named(model), nx, step)
@@ -112,10 +109,6 @@ class PreparedBatch:
     def lockstep_kernel(self):
         """The lockstep instance (:mod:`flexarm.sim._lockstep`) of the batch's model and
         controller."""
-        import importlib
-
-        from ..plant.model import model_named
-
         model, nx, module, name = self.kernel_key
         step = getattr(importlib.import_module(module), name)
         return lockstep_module(model_named(model), nx, step, self.lane_sizes)

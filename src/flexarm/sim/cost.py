@@ -22,6 +22,10 @@ import os
 import numpy as np
 
 from ..errors import ParameterError
+from ..params import plant_preset
+from ..plant import layout
+from ..plant.model import fastest_rate, plant_vector, with_derived
+from ._kernel import SIGNALS
 
 __all__ = ["MAX_AUTO_SUBSTEPS", "check_log_memory", "check_substeps", "log_bytes",
            "memory_limit", "stiff_parameter"]
@@ -43,7 +47,6 @@ _SUSPECTS = (
 
 
 def _fastest(p: np.ndarray) -> float:
-    from ..plant.model import fastest_rate
 
     return float(fastest_rate(p))
 
@@ -51,9 +54,6 @@ def _fastest(p: np.ndarray) -> float:
 def stiff_parameter(p: np.ndarray) -> tuple[str, float, float] | None:
     """(scenario key, its value, the fastest rate with the preset's value) of the plant slot
     whose paper-preset value lowers the fastest rate the most; None if none does."""
-    from ..plant import layout
-    from ..plant.model import plant_vector, with_derived
-    from ..params import plant_preset
 
     ref = plant_vector(plant_preset("paper"))
     base = _fastest(p)
@@ -112,8 +112,6 @@ def memory_limit() -> int:
 def log_bytes(settings, controller=None) -> int:
     """Bytes of the float64 log of a run: logged samples (every ``sim.log_every``-th) ×
     (signals + controller internals)."""
-    from ._kernel import SIGNALS
-
     columns = len(SIGNALS) + len(getattr(controller, "internal_names", ()) or ())
     return int(settings.n_logged) * columns * 8
 

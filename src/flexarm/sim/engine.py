@@ -23,9 +23,11 @@ from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import read_common_slots
 from ..plant.layout import EV_BREAKAWAY, EVENT_NAMES, MODE_CONTACT, MODE_SLIP, NY, P_USAT, Y_THM
 from ..plant.model import compiled as compiled_plant
-from ..plant.model import fastest_rate, initial_state, model_of, with_derived
+from ..plant.model import fastest_rate, fastest_rates, initial_state, model_of, with_derived
 from ..plant.model import plant_vector as plant_vector_of
+from ..control.trajectory import ConstantTrajectory
 from ._codegen import loop_module
+from .cost import MAX_AUTO_SUBSTEPS, check_substeps  # capped, naming the parameter (issue 14)
 from . import _kernel as K
 from ._online_metrics import (
     FORCE_WINDOW_S,
@@ -57,8 +59,6 @@ def choose_substeps(p: np.ndarray, settings: SimSettings) -> int:
     """RK4 sub-steps per sample: given, or enough that h·|λ_fastest| ≤ step_stiffness."""
     if settings.substeps is not None:
         return settings.substeps
-    from .cost import check_substeps  # capped, with the parameter to blame (issue 14)
-
     return check_substeps(p, settings, _auto_substeps(fastest_rate(p), settings))
 
 
@@ -74,9 +74,6 @@ def substep_counts(P: np.ndarray, settings: SimSettings) -> tuple[np.ndarray, li
     n = P.shape[0]
     if settings.substeps is not None:
         return np.full(n, settings.substeps, dtype=np.int64), [""] * n
-    from ..plant.model import fastest_rates
-    from .cost import MAX_AUTO_SUBSTEPS
-
     counts = np.zeros(n, dtype=np.int64)
     errors = [""] * n
     rates = fastest_rates(P)
@@ -191,7 +188,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
             stepper = controller.stepper(plant, settings)
         stepper.reset()
         if method == "checking":
-            from .checking import CheckingIntegrator
+            from .checking import CheckingIntegrator  # deferred: scipy
 
             advance_fn = CheckingIntegrator(p, rtol=checking_rtol).advance
         else:
@@ -243,8 +240,6 @@ def metric_configs(plants, P, controllers, names, settings, windows) -> np.ndarr
 def metric_config(plant, p, controller, names, settings, windows) -> np.ndarray:
     """Config of the in-kernel metrics: windows, F_d, true λ, λ̂ column, θd trajectory
     (the plant's slots: :data:`PLANT_METRIC_SLOTS`)."""
-    from ..control.trajectory import ConstantTrajectory
-
     t_c, t_p = windows
     mc = np.zeros(NMC)
     mc[M_TC], mc[M_TP], mc[M_TF] = t_c_slot(t_c), t_p, settings.duration
