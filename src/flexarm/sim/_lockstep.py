@@ -311,7 +311,7 @@ def _finish_lane(Z, l, out, i, end, n_ticks, n_ev, x):
     Z[Z_ACT * LANES + l] = 0.0
 
 
-def _sample_end_lanes(k, w, b0, batch, block, protos):
+def _sample_end_lanes(k, w, b0, BUF, P, horizon, protos):
     """The second half of sample k for lanes 0 .. w − 1 in one branch-free loop: the
     controller's step from its inner model's advanced state on, the hold, saturation and
     divergence test (:func:`flexarm.sim._kernel.tick_saturate`), the metrics, the input's
@@ -320,13 +320,13 @@ def _sample_end_lanes(k, w, b0, batch, block, protos):
     tick code goes to row Z_CODE for :func:`ticks` to finish the lanes that end here.
 
     Compiled on its own (not inlined in :func:`ticks`: a third of the compile time), with
-    its buffers' views made here from the block's buffer (:func:`block_views`)."""
+    its buffers' views made here from the block's buffer BUF (:func:`block_views`). It
+    takes only what it reads (``P`` the batch's plant vectors): a call passes its records'
+    fields one by one, every sample."""
     S = LANES
     xp, C0 = protos.xp, protos.C0
-    P = batch.P
-    horizon = batch_horizon(batch)
     T = horizon.T
-    B, Z, FB = block_views(block.BUF, C0)
+    B, Z, FB = block_views(BUF, C0)
     for l in range(w):
         x = lane_get(B, S, R_X, l, xp)
         contact = int(B[R_CONTACT * S + l])
@@ -363,7 +363,8 @@ def _ticks(b0, w, batch, out, block, protos):
     (:class:`LanePrototypes`) that :func:`run_block` made."""
     S = LANES
     P, NSUB, NOISE = batch.P, batch.NSUB, batch.NOISE
-    T, n_ticks, max_ev = batch.T, batch.n_ticks, batch.max_ev
+    horizon = batch_horizon(batch)
+    T, n_ticks, max_ev = horizon.T, horizon.n_ticks, horizon.max_ev
     CNT, N0, EVT, EVC, NEVA, evx = block.CNT, block.N0, block.EVT, block.EVC, block.NEVA, block.evx
     xp, C0 = protos.xp, protos.C0
     B, Z, FB = block_views(block.BUF, C0)
@@ -386,7 +387,7 @@ def _ticks(b0, w, batch, out, block, protos):
             ls[LS_THM_PREV] = ym[Y_THM]
             jin = max(jin, control_begin(l, k, k * T, ym, FB, Z, protos))
         inner_lockstep(jin, w, FB, Z, block, protos)  # (block.evx: empty, only counted)
-        sample_end_lanes(k, w, b0, batch, block, protos)
+        sample_end_lanes(k, w, b0, block.BUF, P, horizon, protos)
         jmax = 0
         for l in range(w):  # the lanes that end at this sample; the others' input jump
             if Z[Z_ACT * S + l] == 0.0:
