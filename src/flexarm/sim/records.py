@@ -122,11 +122,6 @@ class BatchArrays(NamedTuple):
     div_angle: float  # divergence bound [rad]
     max_ev: int  # located mode switches allowed in one sample
 
-    @property
-    def horizon(self) -> Horizon:
-        """The batch's :class:`Horizon`."""
-        return Horizon(self.T, self.n_ticks, self.div_angle, self.max_ev)
-
 
 class BatchOutputs(NamedTuple):
     """What a batch kernel writes, one row per variant."""
