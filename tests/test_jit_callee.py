@@ -96,3 +96,75 @@ def test_a_callee_rebuilt_by_numba_still_serves_python():
     g = CalleeDispatcher(f.py_func, locals={}, targetoptions=dict(f.targetoptions))
     assert "_njit_options" not in g.__dict__
     assert g(0.3, 0.5, 1.0, 0.2, 0.0, 1.0) == f(0.3, 0.5, 1.0, 0.2, 0.0, 1.0)
+
+
+def test_a_callee_makes_no_machine_code_of_its_own():
+    """A callee's code is linked into its callers, which optimise and compile it; its own
+    library keeps only the module they link (CalleeLibrary), its twin numba's own."""
+    from flexarm._numba_internals import CalleeLibrary, defines_functions
+
+    f = _jit.njit(_clip_step)
+
+    @numba.njit
+    def caller(x):
+        return f(x, 0.5, 1.0, 0.2, 0.0, 1.0)
+
+    assert caller(0.3) == pytest.approx(0.7, abs=0.0)
+    library = f.overloads[f.signatures[0]].library
+    assert isinstance(library, CalleeLibrary)
+    assert not defines_functions(library._final_module)  # nothing for the engine to compile
+    linked = {fn.name for fn in library._get_module_for_linking().functions
+              if not fn.is_declaration}
+    assert linked
+    caller_library = caller.overloads[caller.signatures[0]].library
+    assert not isinstance(caller_library, CalleeLibrary)
+    assert f(0.3, 0.5, 1.0, 0.2, 0.0, 1.0) == caller(0.3)
+    twin = f.python_twin
+    assert not isinstance(twin.overloads[twin.signatures[0]].library, CalleeLibrary)
+
+
+_CACHED_MODULE = '''
+from flexarm._jit import njit
+
+@njit(cache=True)
+def leaf(x):
+    return x * x + 0.25
+
+@njit(cache=True)
+def middle(x):
+    return leaf(x) - 1.0 / (1.0 + leaf(x))
+
+@njit(cache=True, entry=True)
+def first(x):
+    return middle(x) + 1.0
+
+@njit(cache=True, entry=True)
+def second(x):
+    return 2.0 * middle(x)
+'''
+
+
+def test_a_cached_callee_links_into_a_new_caller(tmp_path):
+    """Process 1 compiles a caller, caching its callees; process 2 compiles another caller
+    of them: the callees load from the cache (no compile) and link into it."""
+    import subprocess
+    import sys
+
+    (tmp_path / "chain.py").write_text(_CACHED_MODULE)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    script = ("import chain, sys; r = getattr(chain, sys.argv[1])(0.75); "
+              "s = chain.middle.stats; "
+              "print(r.hex(), sum(s.cache_hits.values()), sum(s.cache_misses.values()))")
+
+    def run(name):
+        out = subprocess.run([sys.executable, "-c", script, name], env=env, cwd=tmp_path,
+                             capture_output=True, text=True, check=True).stdout.split()
+        return float.fromhex(out[0]), [int(n) for n in out[1:]]
+
+    middle = 0.75 * 0.75 + 0.25 - 1.0 / (1.0 + 0.75 * 0.75 + 0.25)
+    first, stats = run("first")
+    assert first == middle + 1.0
+    assert stats == [0, 1]  # middle compiled (a cache miss) in process 1
+    second, stats = run("second")
+    assert second == 2.0 * middle
+    assert stats == [1, 0]  # middle loaded from the cache, not compiled, in process 2

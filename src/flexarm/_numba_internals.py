@@ -18,6 +18,13 @@ dispatcher's ``stats``; flexarm needs four things beyond that:
   Python to a twin compiled with its wrappers (:func:`callee`): a function only compiled
   code calls is compiled without the two wrappers numba builds for calls from Python and C
   — a quarter of a kernel's cold compile (:mod:`flexarm._jit`);
+* a **code library for callees** (:class:`CalleeLibrary`, a subclass of
+  ``numba.core.codegen.JITCodeLibrary``, set by :class:`CalleeCompiler`, a subclass of
+  ``numba.core.compiler.Compiler``): numba optimises every function's module again with
+  all its callees linked in, and makes machine code of it, so a function three calls deep
+  is optimised and compiled four times; a callee's module is only ever linked into its
+  callers, so it keeps the per-function optimisation and skips both (its callers' module
+  optimises and compiles the whole once);
 * a **compiler pipeline for the lane loops** (:class:`LaneLoopCompiler`: numba's nopython
   pipeline, ``numba.core.compiler.DefaultPassBuilder``, with its inlining pass
   ``numba.core.untyped_passes.InlineInlinables`` subclassed): the lockstep kernel's lane
@@ -36,8 +43,10 @@ from __future__ import annotations
 
 import types
 
+import llvmlite.binding as llvm
 import numba
 from numba.core import caching
+from numba.core.codegen import JITCodeLibrary
 from numba.core.compiler import Compiler, DefaultPassBuilder
 from numba.core.compiler_machinery import register_pass
 from numba.core.ir_utils import resolve_func_from_module
@@ -56,6 +65,8 @@ INTERNALS = {
     "numba.core.registry.CPUDispatcher": "the callee dispatcher's base class",
     "numba.core.untyped_passes.InlineInlinables": "the lane loops' inlining pass",
     "numba.core.compiler.DefaultPassBuilder": "the lane loops' compiler pipeline",
+    "numba.core.codegen.JITCodeLibrary": "callees' code without machine code of their own",
+    "numba.core.compiler.Compiler": "the callees' compiler (their code library)",
 }
 
 
@@ -136,9 +147,69 @@ class CalleeDispatcher(CPUDispatcher):
         return twin
 
 
+#: the name prefix of the global variable that holds a compiled function's environment
+ENV_PREFIX = "_ZN08NumbaEnv"
+
+
+class CalleeLibrary(JITCodeLibrary):
+    """The code library of a function compiled for compiled callers only.
+
+    numba finalises every function's library the same way: it links in the modules of all
+    its callees, optimises the whole module and makes machine code of it. A function's
+    code is then optimised and compiled once for itself and once more for every caller up
+    the chain, all of which link it in again; for a callee that nobody calls from Python,
+    only the code linked into a caller ever runs. This library keeps the per-function
+    optimisation numba runs on each function as it is added, links its callees in (its
+    callers link the module whole), and skips the module optimisation and the machine
+    code: the module numba adds to its execution engine holds only the function's
+    environment global, which numba sets by name (and caches as object code, so a cached
+    callee loads as any other)."""
+
+    def _optimize_final_module(self):
+        """No module optimisation: the caller's module, this one linked in, is optimised."""
+
+    def _finalize_final_module(self):
+        module = self._final_module
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        shared = module.clone()  # for linking: exported functions linkonce_odr, as numba's
+        for fn in shared.functions:
+            if not fn.is_declaration and fn.linkage == llvm.Linkage.external:
+                fn.linkage = "linkonce_odr"
+        self._shared_module = shared
+        envs = "".join(f'@"{gv.name}" = common global i8* null\n'
+                       for gv in module.global_variables if gv.name.startswith(ENV_PREFIX))
+        stub = llvm.parse_assembly(str(self._codegen._create_empty_module(self.name)) + envs)
+        stub.name = module.name
+        self._final_module = stub
+        super()._finalize_final_module()
+
+
+def defines_functions(module) -> bool:
+    """Whether an LLVM module (``llvmlite.binding``) defines any function."""
+    return any(not fn.is_declaration for fn in module.functions)
+
+
+class CalleeCompiler(Compiler):
+    """numba's compiler, with a :class:`CalleeLibrary` for a function compiled without
+    wrappers (a twin compiled with them gets numba's own library)."""
+
+    def compile_extra(self, func):
+        flags = self.state.flags
+        if self.state.library is None and flags.no_cpython_wrapper and flags.no_cfunc_wrapper:
+            library = self.state.targetctx.codegen().create_library(func.__qualname__)
+            library.__class__ = CalleeLibrary
+            library.enable_object_caching()
+            self.state.library = library
+        return super().compile_extra(func)
+
+
 def callee(fn, options: dict):
     """``numba.njit(**options)(fn)`` compiled without wrappers: a
-    :class:`CalleeDispatcher` (``fn`` itself when numba's JIT is disabled)."""
+    :class:`CalleeDispatcher` (``fn`` itself when numba's JIT is disabled), its code in a
+    :class:`CalleeLibrary` unless ``options`` name a pipeline that is not a
+    :class:`CalleeCompiler`."""
+    options = {"pipeline_class": CalleeCompiler, **options}
     disp = numba.njit(**options, **CALLEE_OPTIONS)(fn)
     if not isinstance(disp, CPUDispatcher):  # NUMBA_DISABLE_JIT: the Python function
         return disp
@@ -183,7 +254,7 @@ class InlineIntoLanes(InlineInlinables):
         return super()._do_work(state, work_list, block, i, expr, inline_worker)
 
 
-class LaneLoopCompiler(Compiler):
+class LaneLoopCompiler(CalleeCompiler):
     """numba's compiler with :class:`InlineIntoLanes` in place of its inlining pass:
     ``njit(pipeline_class=LaneLoopCompiler)`` compiles a lane loop."""
 
@@ -255,6 +326,14 @@ def check() -> None:
     if inner.python_twin is inner or not inner.signatures:
         _fail("numba.core.registry.CPUDispatcher",
               "did not compile the callee for its compiled caller")
+    library = inner.overloads[inner.signatures[0]].library
+    if not isinstance(library, CalleeLibrary) or defines_functions(library._final_module):
+        _fail("numba.core.compiler.Compiler", "gave the callee numba's own code library")
+    if not defines_functions(library._get_module_for_linking()):
+        _fail("numba.core.codegen.JITCodeLibrary", "has no module for its callers to link")
+    if isinstance(inner.python_twin.overloads[inner.python_twin.signatures[0]].library,
+                  CalleeLibrary):
+        _fail("numba.core.compiler.Compiler", "gave the Python twin a callee's code library")
 
     def plus_one(x):
         return x + 1.0

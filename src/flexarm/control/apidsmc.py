@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import INLINE_IN_LANES, njit
+from .._scalar import clip
 from .._memo import by_identity
 from ..estimation.fictitious_arm import (
     F_CONTACT,
@@ -122,7 +123,7 @@ INTERNAL_NAMES = tuple(i.name for i in INTERNALS)
 
 @njit(cache=True)
 def _sat(v):
-    return min(max(v, -1.0), 1.0)
+    return clip(v, -1.0, 1.0)
 
 
 @njit(cache=True, inline=INLINE_IN_LANES)
@@ -228,7 +229,7 @@ def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
     u_n = -e_hat / b
     u = u_pid + u_s + u_n
     usat = pn[P_USAT]
-    ua = min(max(u, -usat), usat)
+    ua = clip(u, -usat, usat)
     # ---- updates for the next sample (forward Euler)
     observer_update(T, a, dyc, b, ua, z, ddther, e_hat, cp, cs)
     KP -= T * cp[C_ETA1] * sigma * e
@@ -236,9 +237,9 @@ def block4_position(yc, dyc, thr, dthr, ddthr, force, lam, T, pn, cp, cs):
     KD -= T * cp[C_ETA3] * sigma * de
     gb = cp[C_GBOUND]
     if gb > 0.0:
-        KP = min(max(KP, -gb), gb)
-        KI = min(max(KI, -gb), gb)
-        KD = min(max(KD, -gb), gb)
+        KP = clip(KP, -gb, gb)
+        KI = clip(KI, -gb, gb)
+        KD = clip(KD, -gb, gb)
     cs[S_KP] = KP
     cs[S_KI] = KI
     cs[S_KD] = KD

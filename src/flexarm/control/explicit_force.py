@@ -30,6 +30,7 @@ import numpy as np
 from pydantic import Field
 
 from .._jit import njit
+from .._scalar import clip
 from ..params import preset_table
 from ..plant.layout import Y_DTHM, Y_FE, Y_THM
 from .base import CompiledController, Internal
@@ -61,7 +62,7 @@ def explicit_force_step(k, t, y, cp, cs, out):
     else:
         u = cs[ES_U] + cp[EF_KF] * ef - cp[EF_KV] * y[Y_DTHM]
         umax = cp[EF_UMAX]
-        cs[ES_U] = min(max(cs[ES_U] + cp[EF_T] * cp[EF_KI] * ef, -umax), umax)
+        cs[ES_U] = clip(cs[ES_U] + cp[EF_T] * cp[EF_KI] * ef, -umax, umax)
     logged = (thd, cs[ES_PHASE], ef, cs[ES_U])  # the internals, in order
     for i in range(len(logged)):
         out[i] = logged[i]

@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import ConfigDict, Field, field_validator
 
 from .._jit import INLINE_IN_LANES, njit
+from .._scalar import min2
 from .._validation import Frozen
 from .base import CompiledController
 
@@ -20,7 +21,7 @@ from .base import CompiledController
 @njit(cache=True, inline=INLINE_IN_LANES)
 def replay_step(k, t, y, cp, cs, out):
     """u_k = cp[k] (the last value past the end of the record)."""
-    return cp[min(k, cp.shape[0] - 1)]
+    return cp[min2(k, cp.shape[0] - 1)]
 
 
 class VoltageReplay(Frozen, CompiledController):

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from .._jit import INLINE_IN_LANES, njit
+from .._scalar import clip, max2, min2
 from ..errors import ParameterError
 from ..plant.lumped import consts_at, contact_matrix_inverse, contact_stiff_rate, link
 from ..plant.layout import P_C, P_KE, P_L, P_M, P_TAU, P_VE
@@ -65,7 +66,7 @@ def link_rate(pn):
     tau = pn[P_TAU]
     rate = math.sqrt(pn[P_C] / ml2)
     if tau > 0.0:
-        rate = max(rate + pn[P_C] * tau / ml2, 1.0 / tau)
+        rate = max2(rate + pn[P_C] * tau / ml2, 1.0 / tau)
     return rate
 
 
@@ -73,13 +74,13 @@ def link_rate(pn):
 def fict_substeps_needed(pn, lam, T, mi):
     """RK4 sub-steps that keep h·|fastest rate| ≤ FICT_STEP_STIFFNESS for the fictitious
     arm at λ̂ (uncapped): the contact's rate and the link's own, whichever is faster."""
-    rate = max(contact_stiff_rate(pn, lam, mi[2], mi[3]), link_rate(pn))
-    return max(int(math.ceil(T * rate / FICT_STEP_STIFFNESS)), 1)
+    rate = max2(contact_stiff_rate(pn, lam, mi[2], mi[3]), link_rate(pn))
+    return max2(int(math.ceil(T * rate / FICT_STEP_STIFFNESS)), 1)
 
 
 @njit(cache=True)
 def fict_substeps(pn, lam, T, mi):
-    return min(fict_substeps_needed(pn, lam, T, mi), FICT_MAX_SUBSTEPS)
+    return min2(fict_substeps_needed(pn, lam, T, mi), FICT_MAX_SUBSTEPS)
 
 
 @njit(cache=True, inline=INLINE_IN_LANES)
@@ -131,7 +132,7 @@ def fict_advance(f, thm0, thm1, T, C, nsub):
 def update_contact_ratio(lam, alpha, gl_fict, gl_meas, lam_min, lam_max):
     """Eq. (24): λ̂ ← clip(λ̂ + α(Γ_l^f − Γ_l), λ_min, λ_max)."""
     lam = lam + alpha * (gl_fict - gl_meas)
-    return min(max(lam, lam_min), lam_max)
+    return clip(lam, lam_min, lam_max)
 
 
 # --------------------------------------------------------------------------- Python side

@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import INLINE_IN_LANES, njit
+from .._scalar import min2
 from .layout import NP, fill_common_slots
 from .layout import (
     EV_BREAKAWAY,
@@ -245,7 +246,7 @@ def stick_margin_c(drive, gl, law):
     """
     net = abs(drive - gl)
     if law == 1.0:
-        return min(abs(drive), net)
+        return min2(abs(drive), net)
     return net
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
+from .._scalar import clip, max2
+from .._numba_internals import nrt_option
 from ..plant.layout import (
     P_USAT,
     Y_CONTACT,
@@ -153,13 +155,13 @@ def tick_saturate(k, u_new, x, y, p, sp, ls, horizon):
     u = u_prev if delay else u_new
     ls[LS_U_PREV] = u_new if delay else u_prev
     usat = p[P_USAT]
-    ua = min(max(u, -usat), usat)
+    ua = clip(u, -usat, usat)
     if is_diverged(x, y, u_new, horizon.div_angle, horizon.T):
         return TICK_DIVERGED, u, ua
     return (TICK_LAST if k == horizon.n_ticks else TICK_CONTINUE), u, ua
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **nrt_option(False))  # allocates nothing: counts no references
 def tick_apply(k, u_new, x, y, horizon, ctx):
     """Sample k, second half: :func:`tick_saturate`, then the log (every
     ``ls[LS_LOG_EVERY]``-th sample, when ``ctx.sig`` has columns) and the metrics (every
@@ -174,7 +176,7 @@ def tick_apply(k, u_new, x, y, horizon, ctx):
         return code, u, ua
     sig = ctx.sig
     if sig.shape[1] > 0:
-        every = max(1, int(ls[LS_LOG_EVERY]))  # sim.log_every: every k-th sample logged
+        every = max2(1, int(ls[LS_LOG_EVERY]))  # sim.log_every: every k-th sample logged
         if k % every == 0:
             log_row(sig, k // every, k * horizon.T, y, u, ua)
     metrics_tick(ctx.ma, ctx.mc, k, horizon.T, y, u, ua, ctx.row)

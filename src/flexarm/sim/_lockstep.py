@@ -48,6 +48,7 @@ import numpy as np
 from numba import types
 
 from .._jit import njit, prange
+from .._scalar import max2, min2
 from .._numba_internals import nrt_option
 from ..plant.layout import EV_BREAKAWAY, NP, NY, Y_THM
 from ._kernel import (
@@ -385,7 +386,7 @@ def _ticks(b0, w, batch, out, block, protos):
             model.measure(x, contact, slip, C, aux, y)
             sense(y, ym, lane_row(Z, Z_SP, l, NSP), NOISE[i], k, ls[LS_THM_PREV], T)
             ls[LS_THM_PREV] = ym[Y_THM]
-            jin = max(jin, control_begin(l, k, k * T, ym, FB, Z, protos))
+            jin = max2(jin, control_begin(l, k, k * T, ym, FB, Z, protos))
         inner_lockstep(jin, w, FB, Z, block, protos)  # (block.evx: empty, only counted)
         sample_end_lanes(k, w, b0, block.BUF, P, horizon, protos)
         jmax = 0
@@ -412,7 +413,7 @@ def _ticks(b0, w, batch, out, block, protos):
                 plant.record_event(k * T, np.int64(EV_BREAKAWAY), lane_get(B, S, R_X, l, xp),
                                    EVT[l], EVC[l], evx, n_ev)
             CNT[l] = 0
-            jmax = max(jmax, NSUB[i])
+            jmax = max2(jmax, NSUB[i])
         if jmax == 0:
             break
         t0 = k * T
@@ -470,7 +471,7 @@ def lockstep_batch(batch, out, lanes):
     nb = (n + lanes - 1) // lanes
     for b in prange(nb):
         b0 = b * lanes
-        run_block(b0, min(lanes, n - b0), batch, out)
+        run_block(b0, min2(lanes, n - b0), batch, out)
 
 
 @njit(cache=True, nogil=True, entry=True)
@@ -478,4 +479,4 @@ def lockstep_batch_serial(batch, out, lanes):
     """:func:`lockstep_batch` on the calling thread only, without the GIL."""
     n = batch.P.shape[0]
     for b0 in range(0, n, lanes):
-        run_block(b0, min(lanes, n - b0), batch, out)
+        run_block(b0, min2(lanes, n - b0), batch, out)

@@ -22,7 +22,9 @@ import math
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import INLINE_IN_LANES, njit
+from .._scalar import max2
+from .._numba_internals import nrt_option
 from ..control.trajectory import NTRAJ, trajectory
 from ..plant.layout import EV_CONTACT, EV_SEPARATION, Y_FE, Y_THT
 from .records import MetricSample
@@ -69,7 +71,9 @@ def metrics_events(ma, ev_t, ev_code, i0, i1):
             ma[A_NSEP] += 1.0
 
 
-@njit(cache=True, inline="always")
+#: metrics_sample and metrics_tick allocate nothing: compiled without reference counting,
+#: a call from a loop that counts (or not) counts nothing on the arrays it passes them
+@njit(cache=True, inline=INLINE_IN_LANES, **nrt_option(False))
 def metrics_sample(ma, mc, k, T, s):
     """Accumulate sample k, ``s`` (:class:`~flexarm.sim.records.MetricSample`: its time,
     desired and true tip angle θd, θt [rad], true force F_e [N], command u and applied ua
@@ -102,12 +106,12 @@ def metrics_sample(ma, mc, k, T, s):
     ma[A_FLAST] = err if last else flast
     usum = ma[A_U]
     ma[A_U] = usum + ua * ua if t <= t_f + tol else usum
-    ma[A_UMAX] = max(ma[A_UMAX], abs(ua))
+    ma[A_UMAX] = max2(ma[A_UMAX], abs(ua))
     nsat = ma[A_NSAT]
     ma[A_NSAT] = nsat + 1.0 if (t < t_f - tol) & (abs(u) >= u_sat) else nsat
     before = free | (t < t_contact)
     fmax = ma[A_FREEMAX]
-    ma[A_FREEMAX] = max(fmax, abs(track)) if before else fmax
+    ma[A_FREEMAX] = max2(fmax, abs(track)) if before else fmax
     nfree = ma[A_NFREE]
     ma[A_NFREE] = nfree + 1.0 if before else nfree
     ma[A_FFINAL] = fe
@@ -132,7 +136,7 @@ def internal_at(row, li):
     return v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE_IN_LANES, **nrt_option(False))
 def metrics_tick(ma, mc, k, T, y, u, ua, internals_row):
     """:func:`metrics_sample` in the kernel at t = k·T: θd from the configured trajectory,
     λ̂ from the controller's internals row."""
