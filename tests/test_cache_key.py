@@ -40,7 +40,10 @@ def tree(tmp_path):
     src = tmp_path / "src"
     shutil.copytree(PACKAGE, src / "flexarm", ignore=shutil.ignore_patterns("__pycache__"))
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env.update(PYTHONPATH=str(src), FLEXARM_CACHE_DIR=str(tmp_path / "cache"), COLUMNS="200")
+    # the first run's plant part compiled by a helper process whatever the load (the door
+    # a user's first run opens: flexarm.sim.compile_ahead)
+    env.update(PYTHONPATH=str(src), FLEXARM_CACHE_DIR=str(tmp_path / "cache"), COLUMNS="200",
+               FLEXARM_COMPILE_AHEAD="1")
     return src / "flexarm", env
 
 
@@ -74,6 +77,7 @@ def test_edit_help_string_compiles_nothing_edit_model_recompiles(tree):
     pkg, env = tree
     first = _cli(env, *RUN)
     assert NOTICE in first.stderr  # a fresh cache: compiled
+    assert list(Path(env["FLEXARM_CACHE_DIR"]).rglob("*.ahead.lock"))  # with the helper
     _, torque = _compiles_and_force(env)
 
     _edit(pkg / "cli" / "run.py", 'help="Print one JSON object instead of a table."',

@@ -48,11 +48,13 @@ class _InlineInLanes:
 #:
 #: IR inlining costs numba's front end most of a kernel's compile time (each inlined body
 #: is typed again at every call site); the single-run kernel calls compiled functions,
-#: each compiled and cached once. The per-sample helpers (:mod:`flexarm.sim._kernel`,
-#: :mod:`flexarm.sim._online_metrics`) stay ``inline="always"`` in the two halves of a
-#: sample (:mod:`flexarm.sim._sample`), which are compiled without reference counting
-#: for a model of plain floats: called with counting, they would count references on
-#: every array they are passed, a sixth of the run (docs/compiling.md).
+#: each compiled and cached once. The two halves of a sample (:mod:`flexarm.sim._sample`)
+#: are compiled without reference counting for a model of plain floats, and so are the
+#: helpers they call (``tick_apply``, the metrics: they allocate nothing): called with
+#: counting, they would count references on every array they are passed, a sixth of the
+#: run (docs/compiling.md). Only the smallest (sensing, saturation, the log row) are
+#: ``inline="always"``: numba copies an inlined function's IR block by block, each copy
+#: with the whole scope, so a large inlined body costs seconds.
 INLINE_IN_LANES = _InlineInLanes()
 
 
@@ -426,32 +428,45 @@ def compiled_or_cached(dispatcher) -> bool:
     return bool(dispatcher.signatures) or os.path.exists(internals.index_path(dispatcher))
 
 
-def call_compiled(dispatcher, *args):
+def compile_shared(dispatcher, sig: tuple, before=None) -> None:
+    """``dispatcher.compile(sig)`` under a lock file shared by every process that uses the
+    same cache (:func:`cache_dir`): processes that start together on a cold cache compile
+    it once, the others wait and load it. ``before`` is called under the lock first, unless
+    another process has cached the dispatcher meanwhile. A cache directory that cannot take
+    a lock file only loses the sharing."""
+    from filelock import FileLock
+
+    global _PRUNED
+    if not _PRUNED:  # a process that compiles anything tidies the cache once
+        _PRUNED = True
+        prune_old_caches()
+
+    name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
+    try:
+        (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(cache_dir() / "locks" / f"{name}.lock"))
+        with lock:
+            if before is not None and not compiled_or_cached(dispatcher):
+                before()
+            dispatcher.compile(sig)
+    except OSError:  # pragma: no cover - a read-only cache: compile unshared
+        dispatcher.compile(sig)
+
+
+def call_compiled(dispatcher, *args, before=None):
     """``dispatcher(*args)``, its first compilation in this process done under a lock file
-    shared by every process that uses the same cache (:func:`cache_dir`).
+    shared by every process that uses the same cache (:func:`compile_shared`).
 
     A kernel takes seconds to a minute to compile; processes that start together on a cold
     cache (a Dask cluster, the tuner's workers, parallel CLI runs, pytest-xdist) would each
     compile the same kernel. Under the lock the first compiles and writes the cache, the
     others then load it. Only the compilation is serialised, not the run: the kernel is
     compiled for the arguments' types (``numba.typeof``, the types the call itself resolves)
-    and then called outside the lock. A cache directory that cannot take a lock file only
-    loses the sharing."""
+    and then called outside the lock.
+
+    ``before``: called under the lock before the dispatcher compiles, unless another
+    process has cached it meanwhile (the single run waits there for the helper that
+    compiled the plant's part: :mod:`flexarm.sim.compile_ahead`)."""
     if not dispatcher.signatures:
-        from filelock import FileLock
-
-        global _PRUNED
-        if not _PRUNED:  # a process that compiles anything tidies the cache once
-            _PRUNED = True
-            prune_old_caches()
-
-        sig = tuple(numba.typeof(a) for a in args)
-        name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
-        try:
-            (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
-            lock = FileLock(str(cache_dir() / "locks" / f"{name}.lock"))
-            with lock:
-                dispatcher.compile(sig)
-        except OSError:  # pragma: no cover - a read-only cache: compile unshared
-            dispatcher.compile(sig)
+        compile_shared(dispatcher, tuple(numba.typeof(a) for a in args), before)
     return dispatcher(*args)

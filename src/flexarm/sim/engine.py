@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from ..control.base import CompiledController, PythonStepper
-from .._jit import call_compiled
+from .._jit import call_compiled, compiled_or_cached
 from ..errors import ParameterError
 from ..params import InitialState, PlantParams, SensorParams, SimSettings
 from ..plant.layout import read_common_slots
@@ -26,6 +26,7 @@ from ..plant.model import compiled as compiled_plant
 from ..plant.model import fastest_rate, fastest_rates, initial_state, model_of, with_derived
 from ..plant.model import plant_vector as plant_vector_of
 from ..control.trajectory import ConstantTrajectory
+from . import compile_ahead
 from ._codegen import loop_module
 from .cost import MAX_AUTO_SUBSTEPS, check_substeps  # capped, naming the parameter (issue 14)
 from . import _kernel as K
@@ -158,6 +159,14 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         if model_of(p).NAME == plant.link_model:  # record the plant that runs, not `plant`
             plant = read_common_slots(p, plant)
     x0 = initial_state(p, initial)
+    kernel = None
+    ahead = compile_ahead.Helper()
+    if method == "compiled":
+        kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
+        if not compiled_or_cached(kernel.closed_loop):  # a first run: on two cores
+            ahead = compile_ahead.start(model_of(p), x0.shape[0])
+            if ahead.process is not None:
+                compile_ahead.compile_step(kernel)
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
     names = tuple(controller.internal_names) if compiled else stepper.internal_names
@@ -178,11 +187,11 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     if method == "compiled":
         cp = np.ascontiguousarray(controller.parameter_vector(plant, settings), dtype=float)
         cs = np.ascontiguousarray(controller.initial_state(plant, settings), dtype=float).copy()
-        kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
         call_compiled(kernel.closed_loop, RunInputs(p, x0, cp, cs, nsub, sp, gl_noise, mc),
                       horizon_of(settings),
                       RunOutputs(sig, internals, every, ev_t, ev_code, ev_x, True, ma, info,
-                                 x_end))
+                                 x_end), before=ahead.finish)
+        ahead.stop()  # (compiled by another process meanwhile: not waited for)
     else:
         if compiled:
             stepper = controller.stepper(plant, settings)
