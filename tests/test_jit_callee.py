@@ -99,7 +99,7 @@ def test_a_callee_rebuilt_by_numba_still_serves_python():
 
 
 def test_a_callee_makes_no_machine_code_of_its_own():
-    """A callee's code is linked into its callers, which optimise and compile it; its own
+    """A callee's code is linked into its callers, whose machine code holds it; its own
     library keeps only the module they link (CalleeLibrary), its twin numba's own."""
     from flexarm._numba_internals import CalleeLibrary, defines_functions
 

@@ -20,11 +20,10 @@ dispatcher's ``stats``; flexarm needs four things beyond that:
   — a quarter of a kernel's cold compile (:mod:`flexarm._jit`);
 * a **code library for callees** (:class:`CalleeLibrary`, a subclass of
   ``numba.core.codegen.JITCodeLibrary``, set by :class:`CalleeCompiler`, a subclass of
-  ``numba.core.compiler.Compiler``): numba optimises every function's module again with
-  all its callees linked in, and makes machine code of it, so a function three calls deep
-  is optimised and compiled four times; a callee's module is only ever linked into its
-  callers, so it keeps the per-function optimisation and skips both (its callers' module
-  optimises and compiles the whole once);
+  ``numba.core.compiler.Compiler``): numba makes machine code of every function's module
+  with all its callees linked in, so a function three calls deep is compiled to machine
+  code four times; a callee's module is only ever linked into its callers, so it skips
+  its own (its callers' machine code holds it);
 * a **compiler pipeline for the lane loops** (:class:`LaneLoopCompiler`: numba's nopython
   pipeline, ``numba.core.compiler.DefaultPassBuilder``, with its inlining pass
   ``numba.core.untyped_passes.InlineInlinables`` subclassed): the lockstep kernel's lane
@@ -156,17 +155,17 @@ class CalleeLibrary(JITCodeLibrary):
 
     numba finalises every function's library the same way: it links in the modules of all
     its callees, optimises the whole module and makes machine code of it. A function's
-    code is then optimised and compiled once for itself and once more for every caller up
-    the chain, all of which link it in again; for a callee that nobody calls from Python,
-    only the code linked into a caller ever runs. This library keeps the per-function
-    optimisation numba runs on each function as it is added, links its callees in (its
-    callers link the module whole), and skips the module optimisation and the machine
-    code: the module numba adds to its execution engine holds only the function's
-    environment global, which numba sets by name (and caches as object code, so a cached
-    callee loads as any other)."""
+    code is then compiled to machine code once for itself and once more for every caller
+    up the chain, all of which link it in again; for a callee that nobody calls from
+    Python, only the code linked into a caller ever runs. This library optimises its
+    module as numba does (the module its callers link in, and the disk cache keeps, is
+    numba's own, bit for bit) and skips the machine code: the module numba adds to its
+    execution engine holds only the function's environment global, which numba sets by
+    name (and caches as object code, so a cached callee loads as any other).
 
-    def _optimize_final_module(self):
-        """No module optimisation: the caller's module, this one linked in, is optimised."""
+    (Skipping the module optimisation too saved more of a cold compile, but moved it onto
+    every new caller of a cached callee: a user's first controller compiled 0.3–1 s
+    slower.)"""
 
     def _finalize_final_module(self):
         module = self._final_module

@@ -1,6 +1,6 @@
-"""A cold single run compiles the plant's half of its kernel in a helper process
-(flexarm.sim.compile_ahead): the helper compiles the sample halves for the very types the
-loop calls them with, into the shared cache, and the run loads them from there."""
+"""A cold single run compiles the plant's part of its kernel in a helper process
+(flexarm.sim.compile_ahead): the helper compiles it for the very types the run calls it
+with, into the shared cache, and the run loads it from there."""
 
 from __future__ import annotations
 
@@ -20,14 +20,33 @@ def test_no_helper_when_switched_off_or_on_one_core(monkeypatch):
     monkeypatch.setenv(compile_ahead.ENV_SWITCH, "0")
     assert compile_ahead.start(lumped, 6).process is None
     monkeypatch.delenv(compile_ahead.ENV_SWITCH)
-    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(compile_ahead, "_cores", lambda: 1)
     helper = compile_ahead.start(lumped, 6)
     assert helper.process is None
     helper.finish()  # nothing to wait for
     helper.stop()
+    monkeypatch.setattr(compile_ahead, "_cores", lambda: 2)
+    monkeypatch.setattr(compile_ahead, "_idle_core", lambda: False)  # both cores busy
+    assert compile_ahead.start(lumped, 6).process is None
 
 
-def test_a_helper_is_stopped_and_reaped(monkeypatch):
+def test_idle_core_counts_the_runnable_processes(monkeypatch):
+    monkeypatch.setattr(compile_ahead, "_cores", lambda: 2)
+    monkeypatch.setattr(compile_ahead, "_runnable", lambda: 1)
+    assert compile_ahead._idle_core()  # only this process runs
+    monkeypatch.setattr(compile_ahead, "_runnable", lambda: 3)
+    assert not compile_ahead._idle_core()  # two others run
+    monkeypatch.setattr(compile_ahead, "_runnable", lambda: None)  # not Linux
+    monkeypatch.setattr(os, "getloadavg", lambda: (1.7, 1.0, 1.0))
+    assert not compile_ahead._idle_core()
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.4, 1.0, 1.0))
+    assert compile_ahead._idle_core()
+    if os.path.exists("/proc/loadavg"):
+        monkeypatch.undo()
+        assert compile_ahead._runnable() >= 1  # this process runs
+
+
+def test_a_helper_is_stopped_and_reaped():
     """A run that raises before its kernel leaves no process behind."""
     helper = compile_ahead.Helper(subprocess.Popen([sys.executable, "-c",
                                                     "import time; time.sleep(60)"]))

@@ -15,10 +15,10 @@ and the loop's own compilation loads the rest from the cache.
 Only time moves: the helper compiles for the very types the run calls those functions
 with (``tests/sim/test_compile_ahead.py`` pins them), and whatever it did not compile (it
 failed, it was slow, a type differs) this process compiles itself, as it would have
-without it. It is not started on a machine with one core or none idle (the last
-minute's load average above the cores less one: a helper would only compete with what
-runs), under ``NUMBA_DISABLE_JIT``, when the plant's part is cached already, or when
-``FLEXARM_COMPILE_AHEAD=0`` (``=1`` starts it whatever the load).
+without it. It is not started with one core, or none idle (as many processes runnable
+as cores: a helper would only compete with what runs), under ``NUMBA_DISABLE_JIT``, when
+the plant's part is cached already, or when ``FLEXARM_COMPILE_AHEAD=0`` (``=1`` starts it
+whatever the load).
 """
 
 from __future__ import annotations
@@ -82,18 +82,38 @@ def plant_jobs(model, nx: int) -> list[tuple[object, tuple]]:
             (sample.sample_hold, (i8, f8, state, horizon, ctx)), *jobs]
 
 
-def _idle_core() -> bool:
-    """Whether a core is idle: the last minute's load average at most the cores less one
-    (True where the system does not tell)."""
+def _cores() -> int:
     try:
-        return os.getloadavg()[0] <= (os.cpu_count() or 1) - 1
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _runnable() -> int | None:
+    """The processes runnable now, this one included (Linux's /proc/loadavg), or None."""
+    try:
+        with open("/proc/loadavg") as f:
+            return int(f.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _idle_core() -> bool:
+    """Whether another core is idle now: fewer processes runnable than this process's
+    cores; where that is not told, the last minute's load average at most the cores less
+    one."""
+    cores, running = _cores(), _runnable()
+    if running is not None:
+        return running < cores
+    try:
+        return os.getloadavg()[0] <= cores - 1
     except (AttributeError, OSError):
         return True
 
 
 def _wanted(model, nx: int) -> bool:
     switch = os.environ.get(ENV_SWITCH, "auto")
-    if switch == "0" or numba.config.DISABLE_JIT or (os.cpu_count() or 1) < 2:
+    if switch == "0" or numba.config.DISABLE_JIT or _cores() < 2:
         return False
     if switch != "1" and not _idle_core():  # a busy machine: a helper would only compete
         return False
