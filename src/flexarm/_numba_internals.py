@@ -163,9 +163,9 @@ class CalleeLibrary(JITCodeLibrary):
     execution engine holds only the function's environment global, which numba sets by
     name (and caches as object code, so a cached callee loads as any other).
 
-    (Skipping the module optimisation too saved more of a cold compile, but moved it onto
-    every new caller of a cached callee: a user's first controller compiled 0.3–1 s
-    slower.)"""
+    (Skipping the module optimisation too saves a little more of a cold compile, but moves
+    that work onto every new caller of a cached callee, such as a user's first
+    controller, which would link the callees' modules unoptimised: not done.)"""
 
     def _finalize_final_module(self):
         module = self._final_module
@@ -325,6 +325,10 @@ def check() -> None:
     if inner.python_twin is inner or not inner.signatures:
         _fail("numba.core.registry.CPUDispatcher",
               "did not compile the callee for its compiled caller")
+    for method in ("_finalize_final_module", "_finalize_dynamic_globals",
+                   "_verify_declare_only_symbols", "_get_module_for_linking"):
+        if not callable(getattr(JITCodeLibrary, method, None)):
+            _fail("numba.core.codegen.JITCodeLibrary", f"has no {method}")
     library = inner.overloads[inner.signatures[0]].library
     if not isinstance(library, CalleeLibrary) or defines_functions(library._final_module):
         _fail("numba.core.compiler.Compiler", "gave the callee numba's own code library")

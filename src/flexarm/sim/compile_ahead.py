@@ -45,7 +45,7 @@ from .records import Horizon, MetricTrace, PlantState, SampleContext
 #: "0": compile every kernel in the calling process only; "1": start the helper whenever
 #: there are two cores; unset (or "auto"): only when a core is idle
 ENV_SWITCH = "FLEXARM_COMPILE_AHEAD"
-#: the longest a run waits for the helper before compiling the halves itself [s]
+#: the longest a run waits for the helper before compiling the rest itself [s]
 WAIT_S = 120.0
 
 
@@ -129,8 +129,8 @@ class Helper:
         self.process = process
 
     def finish(self, timeout: float = WAIT_S) -> None:
-        """Wait for the helper, at most ``timeout`` seconds (then it is stopped, and the
-        halves are compiled here if it had not cached them)."""
+        """Wait for the helper, at most ``timeout`` seconds (then it is stopped, and what
+        it had not cached is compiled here)."""
         if self.process is None:
             return
         try:
@@ -149,14 +149,18 @@ class Helper:
         self.process = None
 
     def __del__(self):  # a run that raised before its kernel: no process left behind
-        self.stop()
+        try:
+            self.stop()
+        except Exception:  # interpreter shutdown: the process ends with its parent's pipes
+            pass
 
 
 def start(model, nx: int) -> Helper:
-    """Start compiling the sample halves of link-model module ``model`` (``nx`` state slots)
-    in a helper process, unless they are cached or the helper is not wanted (see the
-    module's docstring)."""
-    if not _wanted(model, nx):
+    """Start compiling the plant's part (:func:`plant_jobs`) of link-model module ``model``
+    (``nx`` state slots) in a helper process, unless it is cached or the helper is not
+    wanted (see the module's docstring), or the model's module cannot be imported by name
+    (defined in a script's ``__main__``)."""
+    if model.__name__ == "__main__" or not _wanted(model, nx):
         return Helper()
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     try:
@@ -189,11 +193,16 @@ def _main(model_name: str, nx: str) -> int:
     # one helper compiles them: processes starting together on a cold cache each start one
     (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
     with FileLock(str(cache_dir() / "locks" / f"{model_name}-{nx}.ahead.lock")):
+        done = 0
         for dispatcher, sig in jobs:
-            dispatcher.compile(sig)
-    print(f"compiled {len(jobs)} functions of {model_name} in {time.perf_counter() - t0:.1f} s",
+            try:
+                dispatcher.compile(sig)
+                done += 1
+            except Exception as exc:  # left to the run, which reports it with its context
+                print(f"{dispatcher.py_func.__qualname__}: {exc}", file=sys.stderr)
+    print(f"compiled {done} functions of {model_name} in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
-    return 0
+    return 0 if done == len(jobs) else 1
 
 
 if __name__ == "__main__":
