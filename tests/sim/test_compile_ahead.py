@@ -11,6 +11,7 @@ import sys
 import numba
 import pytest
 
+from flexarm.io.scenario import load_scenario
 from flexarm.plant import lumped
 from flexarm.sim import compile_ahead
 
@@ -59,6 +60,7 @@ _RUN_AFTER_THE_HELPER = """
 from flexarm import simulate
 from flexarm.analysis.metrics import paper_metrics
 from flexarm.io.scenario import load_scenario
+from flexarm.io.scenario import load_scenario
 from flexarm.plant import lumped
 from flexarm.sim import compile_ahead
 s = load_scenario("paper-08")
@@ -99,3 +101,34 @@ def test_a_failing_step_is_left_to_the_loops_compile():
 
     compile_ahead.compile_step(Loop)  # no error here
     compile_ahead.compile_step(object())  # no step at all
+
+
+def test_an_input_refused_before_the_step_compiles(monkeypatch):
+    """A first run whose inputs are refused (here: its sub-steps) is refused before the
+    controller's step is compiled; its helper does not outlive it."""
+    from flexarm.errors import ParameterError
+    from flexarm.sim import engine
+
+    calls = []
+    helper = compile_ahead.Helper(subprocess.Popen([sys.executable, "-c",
+                                                    "import time; time.sleep(60)"]))
+    process = helper.process
+    box = [helper]
+    del helper
+    monkeypatch.setattr(engine, "compiled_or_cached", lambda d: False)  # a cold cache
+    monkeypatch.setattr(compile_ahead, "start", lambda model, nx: box.pop())
+    monkeypatch.setattr(compile_ahead, "compile_step", lambda loop: calls.append(loop))
+
+    def refuse(p, settings):
+        raise ParameterError("sim.substeps: refused for the test")
+
+    monkeypatch.setattr(engine, "choose_substeps", refuse)
+    s = load_scenario("paper-08")
+    with pytest.raises(ParameterError, match="refused for the test"):
+        engine.simulate(s.plant, s.controller, s.sim)
+    assert calls == []  # nothing compiled for a refused run
+    monkeypatch.undo()
+    import gc
+
+    gc.collect()
+    assert process.wait(timeout=10) is not None  # stopped, not left to sleep its 60 s

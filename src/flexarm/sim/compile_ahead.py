@@ -8,9 +8,9 @@ cached, :func:`start` launches ``python -m flexarm.sim.compile_ahead`` on the ma
 core. It compiles, into the shared disk cache, what the run calls besides the step, for
 types that follow from the link model alone (:func:`plant_jobs`): the two halves of a
 sample, the plant's rest Jacobians (the automatic sub-steps) and its initial mode, and the
-metrics' Python twin. Meanwhile this process compiles the controller's step
-(:func:`compile_step`, the larger tree); :meth:`Helper.finish` then waits for the helper,
-and the loop's own compilation loads the rest from the cache.
+metrics' Python twin. Meanwhile this process checks the run's inputs and compiles the
+controller's step (:func:`compile_step`, the larger tree, in :meth:`Helper.finish`), then
+waits for the helper; the loop's own compilation loads the rest from the cache.
 
 Only time moves: the helper compiles for the very types the run calls those functions
 with (``tests/sim/test_compile_ahead.py`` pins them), and whatever it did not compile (it
@@ -128,11 +128,16 @@ class Helper:
     def __init__(self, process: subprocess.Popen | None = None):
         self.process = process
 
-    def finish(self, timeout: float = WAIT_S) -> None:
-        """Wait for the helper, at most ``timeout`` seconds (then it is stopped, and what
-        it had not cached is compiled here)."""
+    def finish(self, loop=None, timeout: float = WAIT_S) -> None:
+        """Compile the controller's step of loop module ``loop`` here (:func:`compile_step`)
+        while the helper runs, then wait for the helper, at most ``timeout`` seconds (then
+        it is stopped, and what it had not cached is compiled here). Called once the run's
+        inputs are checked, just before its kernel compiles: an input refused is refused
+        before a compilation is paid for."""
         if self.process is None:
             return
+        if loop is not None:
+            compile_step(loop)
         try:
             self.process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

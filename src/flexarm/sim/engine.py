@@ -163,10 +163,8 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
     ahead = compile_ahead.Helper()
     if method == "compiled":
         kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
-        if not compiled_or_cached(kernel.closed_loop):  # a first run: on two cores
-            ahead = compile_ahead.start(model_of(p), x0.shape[0])
-            if ahead.process is not None:
-                compile_ahead.compile_step(kernel)
+        if not compiled_or_cached(kernel.closed_loop):  # a first run: the plant's part
+            ahead = compile_ahead.start(model_of(p), x0.shape[0])  # on the other core
     nsub = choose_substeps(p, settings)
     n = settings.n_ticks
     names = tuple(controller.internal_names) if compiled else stepper.internal_names
@@ -190,7 +188,7 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         call_compiled(kernel.closed_loop, RunInputs(p, x0, cp, cs, nsub, sp, gl_noise, mc),
                       horizon_of(settings),
                       RunOutputs(sig, internals, every, ev_t, ev_code, ev_x, True, ma, info,
-                                 x_end), before=ahead.finish)
+                                 x_end), before=lambda: ahead.finish(kernel))
         ahead.stop()  # (compiled by another process meanwhile: not waited for)
     else:
         if compiled:
