@@ -428,24 +428,29 @@ def compiled_or_cached(dispatcher) -> bool:
     return bool(dispatcher.signatures) or os.path.exists(internals.index_path(dispatcher))
 
 
+def cache_lock(name: str):
+    """The lock file ``name`` in the cache directory (:func:`cache_dir`), shared by every
+    process that uses the same cache (a ``filelock.FileLock``; OSError when the directory
+    cannot take it)."""
+    from filelock import FileLock
+
+    (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
+    return FileLock(str(cache_dir() / "locks" / f"{name}.lock"))
+
+
 def compile_shared(dispatcher, sig: tuple, before=None) -> None:
     """``dispatcher.compile(sig)`` under a lock file shared by every process that uses the
     same cache (:func:`cache_dir`): processes that start together on a cold cache compile
     it once, the others wait and load it. ``before`` is called under the lock first, unless
     another process has cached the dispatcher meanwhile. A cache directory that cannot take
     a lock file only loses the sharing."""
-    from filelock import FileLock
-
     global _PRUNED
     if not _PRUNED:  # a process that compiles anything tidies the cache once
         _PRUNED = True
         prune_old_caches()
 
-    name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
     try:
-        (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
-        lock = FileLock(str(cache_dir() / "locks" / f"{name}.lock"))
-        with lock:
+        with cache_lock(f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"):
             if before is not None and not compiled_or_cached(dispatcher):
                 before()
             dispatcher.compile(sig)

@@ -31,10 +31,9 @@ import time
 
 import numba
 import numpy as np
-from filelock import FileLock
 from numba import types
 
-from .._jit import cache_dir, compile_shared, compiled_or_cached
+from .._jit import cache_lock, compile_shared, compiled_or_cached
 from ..kernel.lanes import returned_type
 from ..plant.layout import NY
 from ._codegen import sample_module
@@ -196,8 +195,7 @@ def _main(model_name: str, nx: str) -> int:
     model = importlib.import_module(model_name)
     jobs = plant_jobs(model, int(nx))
     # one helper compiles them: processes starting together on a cold cache each start one
-    (cache_dir() / "locks").mkdir(parents=True, exist_ok=True)
-    with FileLock(str(cache_dir() / "locks" / f"{model_name}-{nx}.ahead.lock")):
+    with cache_lock(f"{model_name}-{nx}.ahead"):
         done = 0
         for dispatcher, sig in jobs:
             try:

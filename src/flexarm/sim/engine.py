@@ -159,7 +159,6 @@ def simulate(plant: PlantParams, controller, settings: SimSettings | None = None
         if model_of(p).NAME == plant.link_model:  # record the plant that runs, not `plant`
             plant = read_common_slots(p, plant)
     x0 = initial_state(p, initial)
-    kernel = None
     ahead = compile_ahead.Helper()
     if method == "compiled":
         kernel = loop_module(model_of(p), x0.shape[0], type(controller).step_function)
